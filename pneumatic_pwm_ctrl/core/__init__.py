@@ -1,0 +1,1 @@
+"""Plain numpy core: plant simulator, control laws, PWM, metrics, experiments (no ROS)."""

@@ -1,0 +1,41 @@
+"""ISO 6358 valve mass flow with a laminar branch (MODEL.md section 2).
+
+``Q(pu, pd)`` in kg/s through an open valve from pressure ``pu`` to ``pd``:
+
+    r = pd / pu
+    Q = C rho0 pu sqrt(T0/T)                                   r <= b_cr   (choked)
+    Q = C rho0 pu sqrt(T0/T) sqrt(1 - ((r - b_cr)/(1 - b_cr))^2)  b_cr < r <= r_lam
+    Q = Q(r_lam) (1 - r) / (1 - r_lam)                         r > r_lam   (laminar)
+
+The laminar branch is linear in ``pu - pd`` (its slope does not depend on ``pu``),
+so the flow is smooth through zero, continuous at both break points, and odd:
+``Q(pd, pu) = -Q(pu, pd)``.
+"""
+
+import math
+
+from ._jit import njit
+
+RHO0 = 1.185      # kg/m^3, ISO 6358 reference density
+T0 = 293.15       # K, ISO 6358 reference temperature
+
+
+@njit(cache=True)
+def mass_flow(pu, pd, conductance, critical_ratio, laminar_ratio, temperature):
+    """Signed mass flow (kg/s) from ``pu`` to ``pd`` through sonic conductance C."""
+    if pu >= pd:
+        hi, lo, sign = pu, pd, 1.0
+    else:
+        hi, lo, sign = pd, pu, -1.0
+    if hi <= 0.0:
+        return 0.0
+    k = conductance * RHO0 * math.sqrt(T0 / temperature)
+    r = lo / hi
+    if r <= critical_ratio:
+        return sign * k * hi
+    if r <= laminar_ratio:
+        x = (r - critical_ratio) / (1.0 - critical_ratio)
+        return sign * k * hi * math.sqrt(1.0 - x * x)
+    x = (laminar_ratio - critical_ratio) / (1.0 - critical_ratio)
+    slope = k * math.sqrt(1.0 - x * x) / (1.0 - laminar_ratio)
+    return sign * slope * (hi - lo)

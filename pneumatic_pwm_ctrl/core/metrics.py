@@ -1,0 +1,118 @@
+"""The paper's metrics: RMS error, TNSS, switches, overshoot, steady/transient split.
+
+* RMS tracking error in mm and in % of the reference amplitude (Tables VI, IX, X).
+* TNSS: total switches of the four valves per second; a switch is one valve changing
+  state (Sec. III footnote 1).
+* Overshoot: after each step, the peak excursion past the new level (Table VIII).
+* Steady/transient split (Tables VII-VIII): a step's transient ends at the first time
+  after which |e| stays inside ``band`` (default 10 % of the step) for ``hold`` seconds
+  (default 0.2 s); the rest of the step is steady state.  Steps that never settle are
+  transient throughout.  Oscillation = mean over steps of the peak-to-peak steady error.
+"""
+
+import numpy as np
+
+
+def rms(e):
+    """Root mean square of an array."""
+    e = np.asarray(e, dtype=float)
+    return float(np.sqrt(np.mean(e * e))) if e.size else float('nan')
+
+
+def switch_counts(valves):
+    """Switches per valve for an (N, 4) array of valve states (starting from closed)."""
+    v = np.asarray(valves, dtype=np.int16)
+    if v.size == 0:
+        return np.zeros(4, dtype=int)
+    first = np.abs(v[0])
+    return (first + np.abs(np.diff(v, axis=0)).sum(axis=0)).astype(int)
+
+
+def total_switches(valves):
+    """Total valve switches of all four valves."""
+    return int(switch_counts(valves).sum())
+
+
+def tnss(valves, duration):
+    """Total number of switches per second (Hz)."""
+    return total_switches(valves) / duration if duration > 0 else float('nan')
+
+
+def step_segments(t, ref_y, min_step=1e-6):
+    """Indices [(start, end, from_level, to_level)] of each reference step in ref_y."""
+    ref_y = np.asarray(ref_y)
+    jumps = np.flatnonzero(np.abs(np.diff(ref_y)) > min_step) + 1
+    bounds = list(jumps) + [len(ref_y)]
+    return [(int(a), int(b), float(ref_y[a - 1]), float(ref_y[a]))
+            for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def overshoots(t, y, ref_y):
+    """Overshoot (m, >= 0) after each step: max of (y - level) * sign(step)."""
+    y = np.asarray(y)
+    out = []
+    for a, b, lo, hi in step_segments(t, ref_y):
+        direction = np.sign(hi - lo)
+        out.append(max(0.0, float(np.max((y[a:b] - hi) * direction))))
+    return out
+
+
+def steady_transient_split(t, y, ref_y, valves, band_fraction=0.1, hold=0.2):
+    """Tables VII-VIII metrics with the rule of the module docstring."""
+    t = np.asarray(t)
+    e = np.asarray(y) - np.asarray(ref_y)
+    v = np.asarray(valves, dtype=np.int16)
+    sw = np.concatenate([[0], np.abs(np.diff(v, axis=0)).sum(axis=1)])
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    steady = np.zeros(len(t), dtype=bool)
+    ptp, over = [], []
+    for a, b, lo, hi in step_segments(t, ref_y):
+        band = band_fraction * abs(hi - lo)
+        outside = np.flatnonzero(np.abs(e[a:b]) > band)
+        settle = a if outside.size == 0 else a + int(outside[-1]) + 1
+        need = max(1, int(round(hold / dt))) if dt else 1
+        if b - settle >= need:
+            steady[settle:b] = True
+            ptp.append(float(np.ptp(e[settle:b])))
+        over.append(max(0.0, float(np.max((np.asarray(y)[a:b] - hi) * np.sign(hi - lo)))))
+    trans = ~steady
+    n_steady, n_trans = steady.sum(), trans.sum()
+    return {
+        'steady_rms_mm': rms(e[steady]) * 1e3 if n_steady else float('nan'),
+        'steady_mean_abs_mm': float(np.mean(np.abs(e[steady]))) * 1e3 if n_steady
+        else float('nan'),
+        'steady_oscillation_mm': float(np.mean(ptp)) * 1e3 if ptp else float('nan'),
+        'steady_tnss_hz': float(sw[steady].sum() / (n_steady * dt)) if n_steady else float('nan'),
+        'steady_fraction': float(n_steady / len(t)) if len(t) else float('nan'),
+        'transient_overshoot_mm': float(np.mean(over)) * 1e3 if over else float('nan'),
+        'transient_tnss_hz': float(sw[trans].sum() / (n_trans * dt)) if n_trans else float('nan'),
+        'settle_rule': f'|e| <= {band_fraction:g} x step for the rest of the step, '
+                       f'>= {hold:g} s',
+    }
+
+
+def settles(t, y, ref_y, band):
+    """For each step, True if |e| ends inside ``band`` (m) and stays until the next step."""
+    e = np.asarray(y) - np.asarray(ref_y)
+    res = []
+    for a, b, _, _ in step_segments(t, ref_y):
+        outside = np.flatnonzero(np.abs(e[a:b]) > band)
+        res.append(bool(outside.size == 0 or outside[-1] < (b - a) - 1))
+    return res
+
+
+def position_metrics(t, y, ref_y, valves, amplitude):
+    """The runner's standard keys: rms_mm, rms_percent, tnss_hz, total_switches, overshoot_mm."""
+    t = np.asarray(t)
+    duration = float(t[-1] - t[0] + (t[1] - t[0])) if len(t) > 1 else 0.0
+    e = np.asarray(y) - np.asarray(ref_y)
+    ov = overshoots(t, y, ref_y)
+    r = rms(e)
+    return {
+        'rms_mm': r * 1e3,
+        'rms_percent': 100.0 * r / amplitude if amplitude else float('nan'),
+        'tnss_hz': tnss(valves, duration),
+        'total_switches': total_switches(valves),
+        'overshoot_mm': float(np.mean(ov)) * 1e3 if ov else 0.0,
+        'max_overshoot_mm': float(np.max(ov)) * 1e3 if ov else 0.0,
+    }

@@ -1,0 +1,342 @@
+"""Parameter sets with units, ranges and sources: one table for YAML, CLI and ROS.
+
+Every field carries metadata ``unit``, ``lo``, ``hi``, ``desc`` and ``source``
+(a paper table/section, a datasheet figure, or ``ASSUMPTION: ...``).  The same
+metadata produces the ROS ParameterDescriptors, the README table and the
+validation errors, so there is one place that says what a value means.
+"""
+
+from dataclasses import dataclass, field, fields, replace
+import math
+
+
+class ParameterError(ValueError):
+    """A parameter is unknown, out of range or inconsistent with the others."""
+
+
+def spec(default, unit, lo, hi, desc, source='', read_only=False):
+    """Declare a parameter field with its unit, closed range [lo, hi] and source."""
+    return field(default=default, metadata=dict(
+        unit=unit, lo=lo, hi=hi, desc=desc, source=source, read_only=read_only))
+
+
+class ParamSet:
+    """Mixin: validation, dict round trip and dotted-name access for dataclasses."""
+
+    def validate(self):
+        """Raise ParameterError naming the first out-of-range or non-finite field."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            m = f.metadata
+            if isinstance(v, bool) or isinstance(v, str):
+                continue
+            if isinstance(v, (int, float)):
+                if not math.isfinite(v):
+                    raise ParameterError(f'{self.group}.{f.name} = {v!r} is not finite')
+                if not (m['lo'] <= v <= m['hi']):
+                    raise ParameterError(
+                        f"{self.group}.{f.name} = {v!r} {m['unit']} is outside "
+                        f"[{m['lo']}, {m['hi']}] ({m['desc']})")
+        self.check_consistency()
+        return self
+
+    def check_consistency(self):
+        """Cross-field checks; subclasses override."""
+
+    def to_dict(self):
+        """Plain dict of the values (YAML and ROS parameter shape)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, values, base=None):
+        """Build from a dict, starting at ``base`` (or the defaults); validate."""
+        obj = base if base is not None else cls()
+        names = {f.name: f for f in fields(cls)}
+        updates = {}
+        for key, v in (values or {}).items():
+            if key not in names:
+                raise ParameterError(
+                    f'unknown parameter {cls.group}.{key}; known: {", ".join(sorted(names))}')
+            default = names[key].default
+            if isinstance(default, bool):
+                if not isinstance(v, bool):
+                    raise ParameterError(f'{cls.group}.{key} must be true or false, got {v!r}')
+            elif isinstance(default, (int, float)) and not isinstance(default, bool):
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ParameterError(f'{cls.group}.{key} must be a number, got {v!r}')
+                v = type(default)(v) if isinstance(default, float) else v
+                if isinstance(default, int) and not float(v).is_integer():
+                    raise ParameterError(f'{cls.group}.{key} must be an integer, got {v!r}')
+                v = int(v) if isinstance(default, int) else v
+            elif isinstance(default, str) and not isinstance(v, str):
+                raise ParameterError(f'{cls.group}.{key} must be a string, got {v!r}')
+            updates[key] = v
+        return replace(obj, **updates).validate()
+
+    @classmethod
+    def describe(cls):
+        """Yield (name, default, unit, lo, hi, desc, source, read_only) per field."""
+        for f in fields(cls):
+            m = f.metadata
+            yield (f.name, f.default, m['unit'], m['lo'], m['hi'], m['desc'],
+                   m['source'], m['read_only'])
+
+
+INF = float('inf')
+
+
+@dataclass(frozen=True)
+class PlantParams(ParamSet):
+    """The simulated rig (MODEL.md section 2); defaults stand for the paper's bench."""
+
+    group = 'plant'
+    stroke: float = spec(0.1, 'm', 1e-3, 2.0, 'stroke l; y in [-l/2, l/2]', 'Table V')
+    mass: float = spec(0.9, 'kg', 1e-3, 100.0, 'moving mass M (piston, rod, carriage)',
+                       'Table V / Sec. V-A')
+    load_mass: float = spec(0.0, 'kg', 0.0, 100.0,
+                            'mass hung on the pulley (E6): adds inertia and a weight '
+                            'force load_mass*g along +y', 'Sec. V-B.5, Fig. 13')
+    area_p: float = spec(1.814e-4, 'm^2', 1e-7, 1e-1, 'piston area A_P of chamber P', 'Table V')
+    area_n: float = spec(1.814e-4, 'm^2', 1e-7, 1e-1, 'piston area A_N of chamber N', 'Table V')
+    viscous: float = spec(50.0, 'N s/m', 0.0, 1e5, 'viscous friction b_v', 'Table V')
+    polytropic: float = spec(1.2, '', 1.0, 1.4, 'polytropic constant k', 'Table V')
+    temperature: float = spec(296.0, 'K', 200.0, 400.0, 'supply temperature T', 'Table V')
+    gas_constant: float = spec(287.0, 'J/(kg K)', 280.0, 300.0, 'gas constant r of air',
+                               'physics')
+    supply_pressure: float = spec(3e5, 'Pa', 1e4, 2e6, 'supply pressure P_S (absolute)',
+                                  'Table V')
+    exhaust_pressure: float = spec(1e5, 'Pa', 1e3, 2e6, 'exhaust pressure P_E (absolute)',
+                                   'Table V')
+    atmospheric_pressure: float = spec(1.01325e5, 'Pa', 1e3, 2e6,
+                                       'ambient pressure acting on the rod area A_P - A_N',
+                                       'standard atmosphere')
+    dead_volume_p: float = spec(2e-6, 'm^3', 1e-9, 1e-2, 'dead volume V0P of chamber P',
+                                'ASSUMPTION: 1-3 cm^3 of ports and tubing (MODEL.md s.2)')
+    dead_volume_n: float = spec(2e-6, 'm^3', 1e-9, 1e-2, 'dead volume V0N of chamber N',
+                                'ASSUMPTION: 1-3 cm^3 of ports and tubing (MODEL.md s.2)')
+    conductance_1: float = spec(5e-9, 'm^3/(s Pa)', 0.0, 1e-6,
+                                'ISO 6358 sonic conductance C of valve U1 (supply->P)',
+                                'datasheet ~180 Nl/min -> C 4.3e-9..7.1e-9; identify on rig')
+    conductance_2: float = spec(5e-9, 'm^3/(s Pa)', 0.0, 1e-6,
+                                'sonic conductance C of valve U2 (P->exhaust)',
+                                'as conductance_1')
+    conductance_3: float = spec(5e-9, 'm^3/(s Pa)', 0.0, 1e-6,
+                                'sonic conductance C of valve U3 (supply->N)',
+                                'as conductance_1')
+    conductance_4: float = spec(5e-9, 'm^3/(s Pa)', 0.0, 1e-6,
+                                'sonic conductance C of valve U4 (N->exhaust)',
+                                'as conductance_1')
+    critical_ratio: float = spec(0.35, '', 0.05, 0.95, 'ISO 6358 critical pressure ratio b',
+                                 'ASSUMPTION: typical for small solenoid valves; identify')
+    laminar_ratio: float = spec(0.999, '', 0.9, 0.99999,
+                                'pressure ratio above which the flow is laminar (linear)',
+                                'ISO 6358-2')
+    opening_delay: float = spec(1.3e-3, 's', 0.0, 0.1,
+                                'delay from a rising command to the valve opening',
+                                'Sec. V-A: Matrix GNK821213C3K, 1.3 ms')
+    closing_delay: float = spec(0.2e-3, 's', 0.0, 0.1,
+                                'delay from a falling command to the valve closing',
+                                'Sec. V-A: Matrix GNK821213C3K, 0.2 ms')
+    coulomb_friction: float = spec(1.0, 'N', 0.0, 1e4,
+                                   'dry (Coulomb) friction of the guide rail F_c',
+                                   'ASSUMPTION: Sec. V-B cites non-repeatable guide-rail '
+                                   'dry friction, size not given; ~3 % of max force')
+    static_friction: float = spec(1.5, 'N', 0.0, 1e4, 'breakaway (stiction) force F_s >= F_c',
+                                  'ASSUMPTION: as coulomb_friction')
+    stribeck_velocity: float = spec(5e-3, 'm/s', 1e-5, 1.0,
+                                    'velocity scale of the stiction-to-Coulomb decay',
+                                    'ASSUMPTION: typical of pneumatic cylinders')
+    friction_smoothing: float = spec(1e-3, 'm/s', 1e-6, 1.0,
+                                     'tanh regularisation velocity of the dry friction',
+                                     'numerics: smooth sign for a fixed-step integrator')
+    initial_position: float = spec(0.0, 'm', -1.0, 1.0, 'initial piston position y(0)',
+                                   'scenario')
+    initial_pressure_p: float = spec(2e5, 'Pa', 1e3, 2e6, 'initial P_P',
+                                     'ASSUMPTION: half way between P_E and P_S')
+    initial_pressure_n: float = spec(2e5, 'Pa', 1e3, 2e6, 'initial P_N',
+                                     'ASSUMPTION: half way between P_E and P_S')
+    wall_enabled: bool = spec(False, '', 0, 1, 'soft environment wall on the +y side', 'E7')
+    wall_position: float = spec(0.0145, 'm', -1.0, 1.0,
+                                'wall surface position (slave contact starts here)',
+                                'Sec. V-C: soft material 14.5 mm from the slave zero')
+    wall_stiffness: float = spec(2000.0, 'N/m', 0.0, 1e7, 'environment stiffness k_e',
+                                 'ASSUMPTION: soft foam, 10 N at 5 mm')
+    wall_damping: float = spec(20.0, 'N s/m', 0.0, 1e5, 'environment damping b_e',
+                               'ASSUMPTION')
+    position_noise: float = spec(2e-5, 'm', 0.0, 1e-2, 'LVDT noise standard deviation',
+                                 'ASSUMPTION: 20 um, 16-bit ADC (DS1104) on a +-50 mm LVDT '
+                                 'with analogue noise')
+    pressure_noise: float = spec(300.0, 'Pa', 0.0, 1e5, 'pressure sensor noise std',
+                                 'ASSUMPTION: 0.1 % of a 0-3 bar gauge span')
+    force_noise: float = spec(0.05, 'N', 0.0, 100.0, 'load cell noise std',
+                              'ASSUMPTION: ELPF load cell, few mV/V with amplifier noise')
+    integration_step: float = spec(2e-5, 's', 1e-7, 1e-3,
+                                   'maximal RK4 step between valve edges',
+                                   'convergence study in bench/convergence.py')
+
+    def check_consistency(self):
+        """Supply above exhaust, stiction not below Coulomb, initial state in range."""
+        if self.supply_pressure <= self.exhaust_pressure:
+            raise ParameterError(
+                f'plant.supply_pressure ({self.supply_pressure} Pa) must be above '
+                f'plant.exhaust_pressure ({self.exhaust_pressure} Pa)')
+        if self.static_friction < self.coulomb_friction:
+            raise ParameterError('plant.static_friction must be >= plant.coulomb_friction')
+        if abs(self.initial_position) > self.stroke / 2:
+            raise ParameterError('plant.initial_position must lie inside +-stroke/2')
+
+
+@dataclass(frozen=True)
+class ModelParams(ParamSet):
+    """The controllers' own model of the actuator (MODEL.md section 3).
+
+    Set independently of the plant: Table X runs model mass 1.4 kg on real 0.9 to 1.9 kg.
+    """
+
+    group = 'model'
+    stroke: float = spec(0.1, 'm', 1e-3, 2.0, 'stroke l', 'Table V')
+    mass: float = spec(0.9, 'kg', 1e-3, 100.0, 'model mass M', 'Table V')
+    area_p: float = spec(1.814e-4, 'm^2', 1e-7, 1e-1, 'A_P', 'Table V')
+    area_n: float = spec(1.814e-4, 'm^2', 1e-7, 1e-1, 'A_N', 'Table V')
+    viscous: float = spec(50.0, 'N s/m', 0.0, 1e5, 'b_v', 'Table V')
+    polytropic: float = spec(1.2, '', 1.0, 1.4, 'k', 'Table V')
+    temperature: float = spec(296.0, 'K', 200.0, 400.0, 'T', 'Table V')
+    gas_constant: float = spec(287.0, 'J/(kg K)', 280.0, 300.0, 'r', 'physics')
+    supply_pressure: float = spec(3e5, 'Pa', 1e4, 2e6, 'P_S', 'Table V')
+    exhaust_pressure: float = spec(1e5, 'Pa', 1e3, 2e6, 'P_E', 'Table V')
+    atmospheric_pressure: float = spec(1.01325e5, 'Pa', 1e3, 2e6, 'P_atm', 'standard')
+    dead_volume_p: float = spec(2e-6, 'm^3', 1e-9, 1e-2, 'V0P', 'ASSUMPTION (as plant)')
+    dead_volume_n: float = spec(2e-6, 'm^3', 1e-9, 1e-2, 'V0N', 'ASSUMPTION (as plant)')
+    conductance: float = spec(5e-9, 'm^3/(s Pa)', 1e-12, 1e-6, 'sonic conductance C of '
+                              'every valve in the model', 'datasheet (as plant)')
+    critical_ratio: float = spec(0.35, '', 0.05, 0.95, 'b_cr', 'ASSUMPTION (as plant)')
+    laminar_ratio: float = spec(0.999, '', 0.9, 0.99999, 'laminar ratio', 'ISO 6358-2')
+
+    def check_consistency(self):
+        """Supply above exhaust."""
+        if self.supply_pressure <= self.exhaust_pressure:
+            raise ParameterError('model.supply_pressure must be above model.exhaust_pressure')
+
+
+@dataclass(frozen=True)
+class EstimatorParams(ParamSet):
+    """How y' and y'' reach the laws from the sensors (MODEL.md s.6)."""
+
+    group = 'estimator'
+    velocity_cutoff: float = spec(40.0, 'Hz', 1.0, 240.0,
+                                  'Butterworth cutoff of the differentiated position',
+                                  'ASSUMPTION: above the 10 Hz loop bandwidth (w_p = 60 rad/s)')
+    acceleration_source: str = spec('force_balance', '', 0, 0,
+                                    "'force_balance' (pressures and load cell) or "
+                                    "'differentiation' (second difference of position)",
+                                    'MODEL.md s.6')
+    acceleration_cutoff: float = spec(25.0, 'Hz', 1.0, 240.0,
+                                      'Butterworth cutoff of the acceleration estimate',
+                                      'ASSUMPTION')
+
+    def check_consistency(self):
+        """Known acceleration source."""
+        if self.acceleration_source not in ('force_balance', 'differentiation'):
+            raise ParameterError(
+                "estimator.acceleration_source must be 'force_balance' or 'differentiation'")
+
+
+@dataclass(frozen=True)
+class MBCParams(ParamSet):
+    """Model-based sliding-mode position controller, eqs. (11)-(18) corrected."""
+
+    group = 'mbc'
+    omega: float = spec(60.0, 'rad/s', 1.0, 1000.0, 'surface bandwidth w_p, eq. (11)',
+                        'Sec. V-B')
+    alpha: float = spec(0.1, '', 0.0, 10.0, 'bound on the relative error of f, eq. (16)',
+                        'Sec. V-B')
+    beta_gm: float = spec(1.1, '', 1.0, 10.0, 'gain margin on b, eq. (16)', 'Sec. V-B')
+    eta: float = spec(100.0, 'm/s^3', 0.0, 1e6, 'reaching rate eta_p, eq. (18)', 'Sec. V-B')
+    boundary_layer: float = spec(0.0, 'm/s^2', 0.0, 1e6,
+                                 'phi of sat(s/phi) in place of sgn(s); 0 gives sgn',
+                                 'option (MODEL.md s.6)')
+    anti_windup: bool = spec(False, '', 0, 1,
+                             'freeze the integral of e while u is saturated against it',
+                             'option (MODEL.md s.6); off in the paper')
+    profile_rule: str = spec('max_b', '', 0, 0,
+                             "7-mode profile choice: 'max_b' (larger b_i) or 'E1' (eq. B4)",
+                             'Sec. IV end / App. A')
+    profile_dwell: float = spec(0.01, 's', 0.0, 10.0,
+                                'minimum time between profile changes',
+                                'ASSUMPTION: one PWM period ("periodically", Sec. IV)')
+
+    def check_consistency(self):
+        """Known profile rule."""
+        if self.profile_rule not in ('max_b', 'E1'):
+            raise ParameterError("mbc.profile_rule must be 'max_b' or 'E1'")
+
+
+@dataclass(frozen=True)
+class SCParams(ParamSet):
+    """Switched baselines SC3/SC7 (MODEL.md s.7, ref. [30])."""
+
+    group = 'sc'
+    omega: float = spec(60.0, 'rad/s', 1.0, 1000.0, 'surface bandwidth (same s as MBC)',
+                        'ASSUMPTION: the MBC surface, eq. (11)')
+    epsilon: float = spec(20.0, 'm/s^2', 0.0, 1e6, 'inner threshold eps (M1 band)',
+                          'tuned once on E1, see docs/reproduction.md')
+    beta: float = spec(200.0, 'm/s^2', 0.0, 1e6, 'outer threshold beta (full modes)',
+                       'tuned once on E1, see docs/reproduction.md')
+    dwell: float = spec(0.04, 's', 0.0, 10.0, 'minimum time between vent/pressurise choices',
+                        'App. A (40 ms)')
+
+    def check_consistency(self):
+        """eps <= beta."""
+        if self.epsilon > self.beta:
+            raise ParameterError('sc.epsilon must not exceed sc.beta')
+
+
+@dataclass(frozen=True)
+class ForceParams(ParamSet):
+    """Master force switching law (App. A, eq. (B1) corrected, Table XII)."""
+
+    group = 'force'
+    omega: float = spec(50.0, 'rad/s', 1.0, 1000.0, 'w_f of eq. (B1)', 'Sec. V-C')
+    xi: float = spec(1.0, '', 0.0, 10.0, 'damping xi of eq. (B1)', 'Sec. V-C')
+    epsilon: float = spec(0.5, 'N', 0.0, 1e4, 'inner threshold eps', 'Sec. V-C')
+    beta: float = spec(1.7, 'N', 0.0, 1e4, 'outer threshold beta', 'Sec. V-C')
+    dwell: float = spec(0.04, 's', 0.0, 10.0, 'minimum time between vent/pressurise choices',
+                        'Sec. V-C (tau = 40 ms)')
+    filter_cutoff: float = spec(10.0, 'Hz', 0.5, 240.0,
+                                'Butterworth (2nd order) cutoff on the force error',
+                                'Sec. V-A')
+
+    def check_consistency(self):
+        """eps <= beta."""
+        if self.epsilon > self.beta:
+            raise ParameterError('force.epsilon must not exceed force.beta')
+
+
+@dataclass(frozen=True)
+class PwmParams(ParamSet):
+    """PWM scheduling (MODEL.md s.5)."""
+
+    group = 'pwm'
+    sample_period: float = spec(0.002, 's', 1e-4, 0.1, 'control sample period = slot length',
+                                'Sec. V-A: 500 Hz', read_only=True)
+    period_slots: int = spec(5, 'slots', 1, 1000, 'slots per PWM period (10 ms / 2 ms)',
+                             'Sec. V-A', read_only=True)
+
+
+@dataclass(frozen=True)
+class OperatorParams(ParamSet):
+    """Simulated hand on the master (MODEL.md s.9): impedance toward an intent."""
+
+    group = 'operator'
+    stiffness: float = spec(300.0, 'N/m', 0.0, 1e5, 'hand stiffness k_h',
+                            'ASSUMPTION: relaxed grip, 200-500 N/m')
+    damping: float = spec(10.0, 'N s/m', 0.0, 1e4, 'hand damping b_h', 'ASSUMPTION')
+    amplitude: float = spec(0.014, 'm', 0.0, 0.05, 'free-motion intent amplitude '
+                            '(RMS about 10 mm)', 'Sec. V-C')
+    frequency: float = spec(0.75, 'Hz', 0.01, 10.0, 'free-motion frequency (3 cycles)',
+                            'ASSUMPTION: 3 cycles in 4 s')
+    push_depth: float = spec(0.03, 'm', -0.05, 0.1, 'intent position of the contact push',
+                             'ASSUMPTION: 15 mm past the wall')
+    push_duration: float = spec(2.0, 's', 0.0, 10.0, 'length of the contact push',
+                                'Sec. V-C: about 2 s')
+    repeats: int = spec(3, '', 1, 100, 'pattern repeats over the run', 'Sec. V-C')

@@ -1,0 +1,244 @@
+"""The simulated actuator: valves, flows, chambers and piston (MODEL.md section 2).
+
+State ``x = [y, y', P_P, P_N, m_P, m_N]``: position (m, centred frame), velocity,
+chamber pressures (Pa abs) and the net air mass that has entered each chamber since
+the start (kg, for the mass-balance check).
+
+    V_P = A_P (l/2 + y) + V0P            V_N = A_N (l/2 - y) + V0N
+    Q_P = U1 Q(P_S, P_P) - U2 Q(P_P, P_E)    Q_N = U3 Q(P_S, P_N) - U4 Q(P_N, P_E)
+    P_P' = k r T Q_P / V_P - k P_P A_P y' / V_P
+    P_N' = k r T Q_N / V_N + k P_N A_N y' / V_N
+    tau  = A_P P_P - A_N P_N - (A_P - A_N) P_atm
+    (M + m_load) y'' = tau - b_v y' - F_fric(y') + tau_Ext + m_load g + F_wall(y, y')
+
+Valve states are piecewise constant between edges; a rising command takes effect
+``opening_delay`` later and a falling one ``closing_delay`` later, so a pulse
+shorter than ``opening_delay - closing_delay`` never opens the valve.  Each interval
+between edges is integrated with fixed-step RK4 (step <= ``integration_step``).
+End stops are hard: the position is clamped and the velocity into the stop zeroed.
+"""
+
+from collections import namedtuple
+import math
+
+import numpy as np
+
+from ._jit import njit
+from .flow import mass_flow
+from .params import PlantParams
+
+GRAVITY = 9.81
+
+# Index layout of the parameter vector handed to the compiled kernel.
+(_L2, _AP, _AN, _V0P, _V0N, _PS, _PE, _PATM, _K, _RT, _T, _BV, _M, _MLOAD,
+ _C1, _C2, _C3, _C4, _BCR, _RLAM, _FC, _FS, _VS, _VEPS,
+ _WALL, _YW, _KE, _BE, _NPARAM) = range(29)
+
+Measurement = namedtuple('Measurement', 't y p_p p_n force tau velocity')
+Measurement.__doc__ = """What the rig's sensors read at time t.
+
+y: LVDT position (m); p_p, p_n: chamber pressures (Pa abs); force: load cell, the
+external force on the piston along +y (N); tau: actuator force from the measured
+pressures (N); velocity: the simulator's true velocity (logging only, no law uses it).
+"""
+
+
+def param_vector(p: PlantParams) -> np.ndarray:
+    """Pack PlantParams into the float vector the compiled kernel reads."""
+    v = np.zeros(_NPARAM)
+    v[_L2] = p.stroke / 2
+    v[_AP], v[_AN] = p.area_p, p.area_n
+    v[_V0P], v[_V0N] = p.dead_volume_p, p.dead_volume_n
+    v[_PS], v[_PE], v[_PATM] = p.supply_pressure, p.exhaust_pressure, p.atmospheric_pressure
+    v[_K], v[_RT], v[_T] = p.polytropic, p.gas_constant * p.temperature, p.temperature
+    v[_BV], v[_M], v[_MLOAD] = p.viscous, p.mass, p.load_mass
+    v[_C1], v[_C2], v[_C3], v[_C4] = (p.conductance_1, p.conductance_2,
+                                      p.conductance_3, p.conductance_4)
+    v[_BCR], v[_RLAM] = p.critical_ratio, p.laminar_ratio
+    v[_FC], v[_FS] = p.coulomb_friction, p.static_friction
+    v[_VS], v[_VEPS] = p.stribeck_velocity, p.friction_smoothing
+    v[_WALL], v[_YW] = float(p.wall_enabled), p.wall_position
+    v[_KE], v[_BE] = p.wall_stiffness, p.wall_damping
+    return v
+
+
+@njit(cache=True)
+def wall_force(y, v, p):
+    """Unilateral soft wall at y_w: F = -(k_e (y - y_w) + b_e y'), never pulling."""
+    if p[_WALL] == 0.0 or y <= p[_YW]:
+        return 0.0
+    f = -(p[_KE] * (y - p[_YW]) + p[_BE] * v)
+    return f if f < 0.0 else 0.0
+
+
+@njit(cache=True)
+def friction_force(v, p):
+    """Smooth Stribeck dry friction: (F_c + (F_s - F_c) exp(-(v/v_s)^2)) tanh(v/v_eps)."""
+    if p[_FS] == 0.0 and p[_FC] == 0.0:
+        return 0.0
+    level = p[_FC] + (p[_FS] - p[_FC]) * math.exp(-(v / p[_VS]) ** 2)
+    return level * math.tanh(v / p[_VEPS])
+
+
+@njit(cache=True)
+def chamber_flows(x, u, p):
+    """Net mass flows (Q_P, Q_N) into the chambers for valve states u (kg/s)."""
+    pp, pn = x[2], x[3]
+    qp = 0.0
+    qn = 0.0
+    if u[0] != 0.0:
+        qp += mass_flow(p[_PS], pp, p[_C1], p[_BCR], p[_RLAM], p[_T])
+    if u[1] != 0.0:
+        qp -= mass_flow(pp, p[_PE], p[_C2], p[_BCR], p[_RLAM], p[_T])
+    if u[2] != 0.0:
+        qn += mass_flow(p[_PS], pn, p[_C3], p[_BCR], p[_RLAM], p[_T])
+    if u[3] != 0.0:
+        qn -= mass_flow(pn, p[_PE], p[_C4], p[_BCR], p[_RLAM], p[_T])
+    return qp, qn
+
+
+@njit(cache=True)
+def derivatives(x, u, p, f_ext, dx):
+    """Right-hand side of the plant ODE (MODEL.md s.2) into dx."""
+    y, v, pp, pn = x[0], x[1], x[2], x[3]
+    vp = p[_AP] * (p[_L2] + y) + p[_V0P]
+    vn = p[_AN] * (p[_L2] - y) + p[_V0N]
+    qp, qn = chamber_flows(x, u, p)
+    k = p[_K]
+    dx[2] = (k * p[_RT] * qp - k * pp * p[_AP] * v) / vp
+    dx[3] = (k * p[_RT] * qn + k * pn * p[_AN] * v) / vn
+    tau = p[_AP] * pp - p[_AN] * pn - (p[_AP] - p[_AN]) * p[_PATM]
+    force = (tau - p[_BV] * v - friction_force(v, p) + f_ext
+             + p[_MLOAD] * GRAVITY + wall_force(y, v, p))
+    acc = force / (p[_M] + p[_MLOAD])
+    if y >= p[_L2] and v >= 0.0 and acc > 0.0:
+        acc = 0.0
+    elif y <= -p[_L2] and v <= 0.0 and acc < 0.0:
+        acc = 0.0
+    dx[0] = v
+    dx[1] = acc
+    dx[4] = qp
+    dx[5] = qn
+
+
+@njit(cache=True)
+def integrate(x, u, p, f_ext, duration, n_steps):
+    """Advance x in place by ``duration`` with n_steps RK4 steps at constant valves."""
+    h = duration / n_steps
+    k1 = np.empty(6)
+    k2 = np.empty(6)
+    k3 = np.empty(6)
+    k4 = np.empty(6)
+    xt = np.empty(6)
+    for _ in range(n_steps):
+        derivatives(x, u, p, f_ext, k1)
+        for i in range(6):
+            xt[i] = x[i] + 0.5 * h * k1[i]
+        derivatives(xt, u, p, f_ext, k2)
+        for i in range(6):
+            xt[i] = x[i] + 0.5 * h * k2[i]
+        derivatives(xt, u, p, f_ext, k3)
+        for i in range(6):
+            xt[i] = x[i] + h * k3[i]
+        derivatives(xt, u, p, f_ext, k4)
+        for i in range(6):
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if x[0] > p[_L2]:
+            x[0] = p[_L2]
+            if x[1] > 0.0:
+                x[1] = 0.0
+        elif x[0] < -p[_L2]:
+            x[0] = -p[_L2]
+            if x[1] < 0.0:
+                x[1] = 0.0
+        if x[2] < 1.0:
+            x[2] = 1.0
+        if x[3] < 1.0:
+            x[3] = 1.0
+
+
+class PneumaticPlant:
+    """One simulated cylinder with four delayed on/off valves and its sensors.
+
+    Time is always an argument: ``command(t, valves)`` records what the valve driver
+    was told at time t, ``advance(t_end, f_ext)`` integrates up to t_end, and
+    ``measure(t)`` reads the sensors (seeded noise, drawn in a fixed order).
+    """
+
+    def __init__(self, params: PlantParams = None, seed: int = 0):
+        self.params = (params or PlantParams()).validate()
+        p = self.params
+        self._p = param_vector(p)
+        self.t = 0.0
+        self.x = np.array([p.initial_position, 0.0, p.initial_pressure_p,
+                           p.initial_pressure_n, 0.0, 0.0])
+        self._commanded = [0, 0, 0, 0]
+        self._effective = np.zeros(4)
+        self._edges = []          # pending (t_effective, valve index, state), sorted
+        self._f_ext = 0.0
+        self.valve_switches = 0   # effective (delayed) valve transitions so far
+        self._rng = np.random.default_rng(seed)
+        self._noise = np.array([p.position_noise, p.pressure_noise, p.pressure_noise,
+                                p.force_noise])
+
+    @property
+    def effective_valves(self):
+        """Valve states U1..U4 as the air sees them (after the delays)."""
+        return tuple(int(u) for u in self._effective)
+
+    def command(self, t, valves):
+        """Command valve states U1..U4 (0/1) from time t on (per-edge delays apply)."""
+        p = self.params
+        for i in range(4):
+            state = 1 if valves[i] else 0
+            if state == self._commanded[i]:
+                continue
+            self._commanded[i] = state
+            te = t + (p.opening_delay if state else p.closing_delay)
+            # A later command whose effect lands earlier supersedes pending edges.
+            self._edges = [e for e in self._edges if not (e[1] == i and e[0] >= te)]
+            self._edges.append((te, i, state))
+        self._edges.sort()
+
+    def advance(self, t_end, f_ext=0.0):
+        """Integrate from self.t to t_end with external force f_ext (N, along +y)."""
+        self._f_ext = f_ext
+        h = self.params.integration_step
+        while self.t < t_end:
+            if self._edges and self._edges[0][0] < t_end:
+                t_next = max(self._edges[0][0], self.t)
+            else:
+                t_next = t_end
+            span = t_next - self.t
+            if span > 1e-12:
+                integrate(self.x, self._effective, self._p, f_ext, span,
+                          max(1, math.ceil(span / h - 1e-9)))
+            self.t = t_next
+            while self._edges and self._edges[0][0] <= self.t:
+                _, i, state = self._edges.pop(0)
+                if self._effective[i] != state:
+                    self._effective[i] = state
+                    self.valve_switches += 1
+        self.t = t_end
+
+    def external_force(self):
+        """Load-cell force: the applied external force plus the wall's (N, along +y)."""
+        return self._f_ext + wall_force(self.x[0], self.x[1], self._p)
+
+    def measure(self, t=None):
+        """Sensor readings at the current time (LVDT, pressures, load cell) with noise."""
+        n = (self._rng.standard_normal(4) * self._noise).tolist()
+        p = self.params
+        y, v, pp, pn = self.x[:4].tolist()
+        pp += n[1]
+        pn += n[2]
+        tau = p.area_p * pp - p.area_n * pn - (p.area_p - p.area_n) * p.atmospheric_pressure
+        return Measurement(self.t if t is None else t, y + n[0], pp, pn,
+                           float(self.external_force()) + n[3], tau, v)
+
+    def chamber_volumes(self):
+        """Current (V_P, V_N) in m^3."""
+        p = self.params
+        y = self.x[0]
+        return (p.area_p * (p.stroke / 2 + y) + p.dead_volume_p,
+                p.area_n * (p.stroke / 2 - y) + p.dead_volume_n)

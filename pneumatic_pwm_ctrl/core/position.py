@@ -1,0 +1,158 @@
+"""Position laws: the MBC sliding-mode controller (Sec. IV) and the SC baselines.
+
+Integral sliding surface (eq. (11); (12) and (15) corrected, MODEL.md s.6), e = y - y_d:
+
+    s  = e'' + 3 w e' + 3 w^2 e + w^3 int(e)
+    u_hat = y_d''' - f - 3 w e'' - 3 w^2 e' - w^3 e                      (15)
+    K  = beta_gm (alpha |f| + eta_p) + (beta_gm - 1) |u_hat|              (18)
+    u  = (u_hat - K sgn(s)) / b6  (>= 0)   or  / b7  (< 0), clipped to [-1, 1]  (17)
+
+The switched controllers (MODEL.md s.7, ref. [30]) pick one mode per sample from the
+same s: SC3 M7 / M1 / M6 by s > eps, |s| <= eps, s < -eps; SC7 adds the half modes
+M3|M5 (eps < s <= beta) and M2|M4 (-beta <= s < -eps), the choice by the sign of E1.
+"""
+
+from collections import namedtuple
+
+from .mapping import PRESSURISING, ProfileSelector, duty_map
+from .model import B_FLOOR, ActuatorModel
+from .params import EstimatorParams, MBCParams, ModelParams, SCParams
+from .signals import StateEstimator
+
+ControlOutput = namedtuple('ControlOutput', 'duty u s f b6 b7 profile')
+ControlOutput.__doc__ = ('One sample of a law: duty 9-vector, input u, surface s, drift f, '
+                         'b6, b7 and the 7-mode profile in force (0 pressurising, 1 venting).')
+
+
+def one_hot(mode):
+    """Duty vector that runs ``mode`` for the whole period."""
+    d = [0.0] * 9
+    d[mode - 1] = 1.0
+    return d
+
+
+class IntegralSurface:
+    """Measured errors and the integral sliding surface s of eq. (11)."""
+
+    def __init__(self, omega, model: ActuatorModel, estimator: StateEstimator):
+        self.w = omega
+        self.model = model
+        self.estimator = estimator
+        self.integral = 0.0
+        self._t = None
+        self._e = 0.0
+        self.freeze = False   # anti-windup: skip integration on this sample
+
+    def update(self, t, meas, ref):
+        """Return (s, e, e', e'', actuation) at time t for measurement and reference."""
+        yv, ya = self.estimator(t, meas.y, meas.p_p, meas.p_n, meas.force)
+        act = self.model.evaluate(meas.y, yv, ya, meas.p_p, meas.p_n)
+        e0, e1, e2 = meas.y - ref[0], yv - ref[1], ya - ref[2]
+        if self._t is not None and t > self._t and not self.freeze:
+            self.integral += 0.5 * (e0 + self._e) * (t - self._t)
+        self._t, self._e = t, e0
+        w = self.w
+        s = e2 + 3 * w * e1 + 3 * w * w * e0 + w ** 3 * self.integral
+        return s, e0, e1, e2, act
+
+
+def _build_surface(omega, model_params, estimator_params, sample_rate):
+    model = ActuatorModel(model_params or ModelParams())
+    est = StateEstimator(estimator_params or EstimatorParams(), model, sample_rate)
+    return IntegralSurface(omega, model, est)
+
+
+class MBCController:
+    """Model-based PWM sliding-mode position control for 3, 5 or 7 modes (eqs. 11-18)."""
+
+    def __init__(self, n_modes=7, params: MBCParams = None, model: ModelParams = None,
+                 estimator: EstimatorParams = None, sample_rate=500.0):
+        if n_modes not in (3, 5, 7):
+            raise ValueError(f'MBC supports 3, 5 or 7 modes, not {n_modes}')
+        self.n_modes = n_modes
+        self.params = (params or MBCParams()).validate()
+        self.surface = _build_surface(self.params.omega, model, estimator, sample_rate)
+        self.selector = ProfileSelector(self.params.profile_rule, self.params.profile_dwell)
+
+    def step(self, t, meas, ref):
+        """One sample: measurement (Measurement-like), ref (y_d, y_d', y_d'', y_d''')."""
+        p = self.params
+        s, e0, e1, e2, act = self.surface.update(t, meas, ref)
+        w = p.omega
+        f = act.f
+        u_hat = ref[3] - f - 3 * w * e2 - 3 * w * w * e1 - w ** 3 * e0
+        k_gain = p.beta_gm * (p.alpha * abs(f) + p.eta) + (p.beta_gm - 1.0) * abs(u_hat)
+        if p.boundary_layer > 0.0:
+            sg = min(max(s / p.boundary_layer, -1.0), 1.0)
+        else:
+            sg = (s > 0.0) - (s < 0.0)
+        v = u_hat - k_gain * sg
+        b6, b7 = act.b2 + act.b4, act.b3 + act.b5
+        u = v / max(b6, B_FLOOR) if v >= 0.0 else v / max(b7, B_FLOOR)
+        if p.anti_windup:
+            # Conditional integration: hold int(e) while u saturates in the direction
+            # the integral is pushing it.
+            self.surface.freeze = abs(u) >= 1.0 and (u > 0.0) == (e0 < 0.0)
+        u = min(max(u, -1.0), 1.0)
+        profile = self.selector.update(t, act) if self.n_modes == 7 else PRESSURISING
+        return ControlOutput(duty_map(u, act, self.n_modes, profile), u, s, f, b6, b7, profile)
+
+
+def region_mode(s, eps, beta, n_modes, profile):
+    """Mode for switching variable s by the regions of Table XII (positive s -> M7 side).
+
+    3 modes: M7 / M1 / M6.  7 modes: M7, M5|M3, M1, M2|M4, M6, the half modes
+    pressurising (M5, M2) for profile 0 and venting (M3, M4) for profile 1.
+    """
+    if n_modes == 3:
+        return 7 if s > eps else (6 if s < -eps else 1)
+    if s > beta:
+        return 7
+    if s > eps:
+        return 5 if profile == PRESSURISING else 3
+    if s >= -eps:
+        return 1
+    if s >= -beta:
+        return 2 if profile == PRESSURISING else 4
+    return 6
+
+
+class SwitchedController:
+    """SC3 / SC7 baselines: one mode per sample from the regions of s (MODEL.md s.7)."""
+
+    def __init__(self, n_modes=7, params: SCParams = None, model: ModelParams = None,
+                 estimator: EstimatorParams = None, sample_rate=500.0):
+        if n_modes not in (3, 7):
+            raise ValueError(f'SC supports 3 or 7 modes, not {n_modes}')
+        self.n_modes = n_modes
+        self.params = (params or SCParams()).validate()
+        self.surface = _build_surface(self.params.omega, model, estimator, sample_rate)
+        self.selector = ProfileSelector('E1', self.params.dwell)
+
+    def step(self, t, meas, ref):
+        """One sample: the mode to apply now, as a one-hot duty vector."""
+        p = self.params
+        s, _, _, _, act = self.surface.update(t, meas, ref)
+        profile = self.selector.update(t, act) if self.n_modes == 7 else PRESSURISING
+        mode = region_mode(s, p.epsilon, p.beta, self.n_modes, profile)
+        u = {7: -1.0, 6: 1.0, 1: 0.0}.get(mode, -0.5 if mode in (3, 5) else 0.5)
+        return ControlOutput(one_hot(mode), u, s, act.f, act.b2 + act.b4,
+                             act.b3 + act.b5, profile)
+
+
+def make_position_controller(name, sample_rate=500.0, mbc=None, sc=None, model=None,
+                             estimator=None):
+    """Build 'MBC3' | 'MBC5' | 'MBC7' | 'SC3' | 'SC7'."""
+    name = name.upper()
+    if name in ('MBC3', 'MBC5', 'MBC7'):
+        return MBCController(int(name[3]), mbc, model, estimator, sample_rate)
+    if name in ('SC3', 'SC7'):
+        return SwitchedController(int(name[2]), sc, model, estimator, sample_rate)
+    raise ValueError(f'unknown controller {name!r}: use MBC3, MBC5, MBC7, SC3 or SC7')
+
+
+def pwm_slots_for(name, period_slots):
+    """Slots per PWM period a controller needs: its own for MBC, 1 (mode now) for SC."""
+    return period_slots if name.upper().startswith('MBC') else 1
+
+
