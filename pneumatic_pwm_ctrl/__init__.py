@@ -1,0 +1,1 @@
+"""Pneumatic cylinder simulation and sliding-mode PWM control."""

@@ -1,0 +1,1 @@
+"""Bag reports, plots and reproduction of recorded runs."""

@@ -1,0 +1,1 @@
+"""Offline console scripts (no ROS graph needed)."""

@@ -1,0 +1,18 @@
+"""Placeholder for the pneumatic_experiment executable; its developer will replace this module."""
+
+import argparse
+import sys
+
+
+def main(argv=None):
+    """Parse the command line, then report that pneumatic_experiment is not implemented yet."""
+    parser = argparse.ArgumentParser(
+        prog='pneumatic_experiment',
+        description='pneumatic_experiment (placeholder: not implemented yet).')
+    parser.parse_known_args(argv)
+    print('pneumatic_experiment: not implemented yet', file=sys.stderr)
+    return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""ROS 2 nodes, one rclpy node per executable."""
