@@ -1,0 +1,31 @@
+# Copyright 2015 Open Source Robotics Foundation, Inc.
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+from pathlib import Path
+
+from ament_pep257.main import main
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+# Build and run outputs that may sit in the repository (dot-dirs such as .venv
+# are skipped by ament_pep257 itself).
+EXCLUDES = [str(REPO / d) for d in ('build', 'install', 'log', 'runs')]
+
+
+@pytest.mark.linter
+@pytest.mark.pep257
+def test_pep257(monkeypatch):
+    monkeypatch.chdir(REPO)
+    rc = main(argv=['--exclude', *EXCLUDES])
+    assert rc == 0, 'Found code style errors / warnings'
