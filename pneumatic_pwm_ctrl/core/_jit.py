@@ -1,4 +1,5 @@
-"""numba's njit when numba is importable, else a no-op decorator (same results, slower).
+"""
+numba's njit when numba is importable, else a no-op decorator (same results, slower).
 
 Set PNEUMATIC_NO_JIT=1 to run the pure-Python path (used by the tests to check that
 both paths agree).

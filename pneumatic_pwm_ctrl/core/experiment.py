@@ -1,4 +1,5 @@
-"""Closed-loop runners for the scenarios (offline: plant + law + PWM, no ROS).
+"""
+Closed-loop runners for the scenarios (offline: plant + law + PWM, no ROS).
 
 The loop order per sample k at t_k = k T_s is the one the ROS graph follows in
 lockstep: plant measures -> reference -> law -> scheduler -> plant.command(t_k) ->

@@ -1,4 +1,5 @@
-"""ISO 6358 valve mass flow with a laminar branch (MODEL.md section 2).
+"""
+ISO 6358 valve mass flow with a laminar branch (MODEL.md section 2).
 
 ``Q(pu, pd)`` in kg/s through an open valve from pressure ``pu`` to ``pd``:
 

@@ -1,4 +1,5 @@
-"""Sliding force control of the master actuator (paper App. A, MODEL.md s.8).
+"""
+Sliding force control of the master actuator (paper App. A, MODEL.md s.8).
 
     e_f = tau - tau_d,   s_f = e_f'' / w_f^2 + 2 xi e_f' / w_f + e_f      (B1, corrected)
 

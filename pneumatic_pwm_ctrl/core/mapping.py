@@ -1,4 +1,5 @@
-"""From one input u in [-1, 1] to a duty-cycle vector D (paper Tables II-IV, MODEL.md s.4).
+"""
+From one input u in [-1, 1] to a duty-cycle vector D (paper Tables II-IV, MODEL.md s.4).
 
 ``d(u) = (u_H - u) / (u_H - u_L)`` on each region; at most two modes are used, the
 duties sum to 1, and the averaged jerk is ``sum_i d_i f_i = f + b6 u`` for u >= 0 and
@@ -71,7 +72,8 @@ def duty_map(u, act, n_modes, profile=PRESSURISING):
 
 
 class ProfileSelector:
-    """7-mode profile choice with a minimum dwell time (MODEL.md s.4).
+    """
+    7-mode profile choice with a minimum dwell time (MODEL.md s.4).
 
     rule 'max_b': pressurise when the pressurising half-modes deliver more,
     b2 + b5 >= b3 + b4 (Sec. IV: "based on the larger output actuation b_i");
@@ -87,7 +89,7 @@ class ProfileSelector:
         self._t_change = None
 
     def preferred(self, act):
-        """The profile the rule asks for now, ignoring the dwell."""
+        """Return the profile the rule asks for now, ignoring the dwell."""
         if self.rule == 'E1':
             return PRESSURISING if act.e1 > 0.0 else VENTING
         return PRESSURISING if act.b2 + act.b5 >= act.b3 + act.b4 else VENTING

@@ -1,4 +1,5 @@
-"""The paper's metrics: RMS error, TNSS, switches, overshoot, steady/transient split.
+"""
+The paper's metrics: RMS error, TNSS, switches, overshoot, steady/transient split.
 
 * RMS tracking error in mm and in % of the reference amplitude (Tables VI, IX, X).
 * TNSS: total switches of the four valves per second; a switch is one valve changing
@@ -39,7 +40,7 @@ def tnss(valves, duration):
 
 
 def step_segments(t, ref_y, min_step=1e-6):
-    """Indices [(start, end, from_level, to_level)] of each reference step in ref_y."""
+    """Return [(start, end, from_level, to_level)] index ranges of the steps in ref_y."""
     ref_y = np.asarray(ref_y)
     jumps = np.flatnonzero(np.abs(np.diff(ref_y)) > min_step) + 1
     bounds = list(jumps) + [len(ref_y)]
@@ -102,7 +103,7 @@ def settles(t, y, ref_y, band):
 
 
 def position_metrics(t, y, ref_y, valves, amplitude):
-    """The runner's standard keys: rms_mm, rms_percent, tnss_hz, total_switches, overshoot_mm."""
+    """Compute the runner's keys: rms_mm, rms_percent, tnss_hz, total_switches, overshoot_mm."""
     t = np.asarray(t)
     duration = float(t[-1] - t[0] + (t[1] - t[0])) if len(t) > 1 else 0.0
     e = np.asarray(y) - np.asarray(ref_y)

@@ -1,4 +1,5 @@
-"""What the controllers see: b_i, f and E1 from measurements (MODEL.md section 3).
+"""
+What the controllers see: b_i, f and E1 from measurements (MODEL.md section 3).
 
 Third-order model (paper eqs. (1)-(3) corrected: their "y-double-dot" is the jerk):
 
@@ -58,13 +59,13 @@ class ActuatorModel:
         return Actuation(b2, b3, b4, b5, f, (ps + pe) - (p_p + p_n))
 
     def actuator_force(self, p_p, p_n):
-        """tau = A_P P_P - A_N P_N - (A_P - A_N) P_atm (N)."""
+        """Return the actuator force tau = A_P P_P - A_N P_N - (A_P - A_N) P_atm (N)."""
         p = self.params
         return p.area_p * p_p - p.area_n * p_n - (p.area_p - p.area_n) * p.atmospheric_pressure
 
 
 def mode_jerks(act: Actuation):
-    """The nine mode jerks f_i = f + (-1)^i b_i (eq. (3)), index i - 1."""
+    """Return the nine mode jerks f_i = f + (-1)^i b_i (eq. (3)), index i - 1."""
     b2, b3, b4, b5, f = act.b2, act.b3, act.b4, act.b5, act.f
     b6, b7 = b2 + b4, b3 + b5
     b8, b9 = b4 - b3, b5 - b2

@@ -1,4 +1,5 @@
-"""The nine functional valve modes (paper Table I, MODEL.md section 1).
+"""
+The nine functional valve modes (paper Table I, MODEL.md section 1).
 
 Mode ``Mi`` is index ``i - 1`` in every 9-vector (duty cycles, jerks).  The other 7
 of the 16 valve combinations open supply and exhaust of one chamber together; they
@@ -42,11 +43,11 @@ def mode_of(valves):
 
 
 def is_forbidden(valves):
-    """True when supply and exhaust of one chamber are open together (U1&U2 or U3&U4)."""
+    """Tell whether supply and exhaust of one chamber are open together (U1&U2, U3&U4)."""
     u1, u2, u3, u4 = valves
     return bool((u1 and u2) or (u3 and u4))
 
 
 def switches_between(a, b):
-    """Number of valves that change state going from valve tuple a to b."""
+    """Count the valves that change state going from valve tuple a to b."""
     return sum(1 for x, y in zip(a, b) if bool(x) != bool(y))

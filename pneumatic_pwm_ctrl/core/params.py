@@ -1,4 +1,5 @@
-"""Parameter sets with units, ranges and sources: one table for YAML, CLI and ROS.
+"""
+Parameter sets with units, ranges and sources: one table for YAML, CLI and ROS.
 
 Every field carries metadata ``unit``, ``lo``, ``hi``, ``desc`` and ``source``
 (a paper table/section, a datasheet figure, or ``ASSUMPTION: ...``).  The same
@@ -16,8 +17,9 @@ class ParameterError(ValueError):
 
 def spec(default, unit, lo, hi, desc, source='', read_only=False):
     """Declare a parameter field with its unit, closed range [lo, hi] and source."""
-    return field(default=default, metadata=dict(
-        unit=unit, lo=lo, hi=hi, desc=desc, source=source, read_only=read_only))
+    return field(default=default, metadata={
+        'unit': unit, 'lo': lo, 'hi': hi, 'desc': desc, 'source': source,
+        'read_only': read_only})
 
 
 class ParamSet:
@@ -170,7 +172,7 @@ class PlantParams(ParamSet):
                                  'ASSUMPTION: 0.1 % of a 0-3 bar gauge span')
     force_noise: float = spec(0.05, 'N', 0.0, 100.0, 'load cell noise std',
                               'ASSUMPTION: ELPF load cell, few mV/V with amplifier noise')
-    integration_step: float = spec(2e-5, 's', 1e-7, 1e-3,
+    integration_step: float = spec(5e-5, 's', 1e-7, 1e-3,
                                    'maximal RK4 step between valve edges',
                                    'convergence study in bench/convergence.py')
 
@@ -188,7 +190,8 @@ class PlantParams(ParamSet):
 
 @dataclass(frozen=True)
 class ModelParams(ParamSet):
-    """The controllers' own model of the actuator (MODEL.md section 3).
+    """
+    The controllers' own model of the actuator (MODEL.md section 3).
 
     Set independently of the plant: Table X runs model mass 1.4 kg on real 0.9 to 1.9 kg.
     """
@@ -223,16 +226,20 @@ class EstimatorParams(ParamSet):
     """How y' and y'' reach the laws from the sensors (MODEL.md s.6)."""
 
     group = 'estimator'
-    velocity_cutoff: float = spec(40.0, 'Hz', 1.0, 240.0,
+    velocity_cutoff: float = spec(60.0, 'Hz', 1.0, 240.0,
                                   'Butterworth cutoff of the differentiated position',
-                                  'ASSUMPTION: above the 10 Hz loop bandwidth (w_p = 60 rad/s)')
+                                  'ASSUMPTION: 6x the 10 Hz loop bandwidth (w_p = 60 rad/s); '
+                                  '40 Hz and below give a 15 Hz limit cycle (bench/'
+                                  'estimator_scan.py)')
     acceleration_source: str = spec('force_balance', '', 0, 0,
                                     "'force_balance' (pressures and load cell) or "
                                     "'differentiation' (second difference of position)",
                                     'MODEL.md s.6')
-    acceleration_cutoff: float = spec(25.0, 'Hz', 1.0, 240.0,
-                                      'Butterworth cutoff of the acceleration estimate',
-                                      'ASSUMPTION')
+    acceleration_cutoff: float = spec(0.0, 'Hz', 0.0, 240.0,
+                                      'Butterworth cutoff of the acceleration estimate; 0 = '
+                                      'unfiltered (the force balance needs none: pressure '
+                                      'noise gives ~0.1 m/s^2)',
+                                      'ASSUMPTION: filter lag below 60 Hz destabilises')
 
     def check_consistency(self):
         """Known acceleration source."""
@@ -286,7 +293,7 @@ class SCParams(ParamSet):
                         'App. A (40 ms)')
 
     def check_consistency(self):
-        """eps <= beta."""
+        """Check eps <= beta."""
         if self.epsilon > self.beta:
             raise ParameterError('sc.epsilon must not exceed sc.beta')
 
@@ -307,7 +314,7 @@ class ForceParams(ParamSet):
                                 'Sec. V-A')
 
     def check_consistency(self):
-        """eps <= beta."""
+        """Check eps <= beta."""
         if self.epsilon > self.beta:
             raise ParameterError('force.epsilon must not exceed force.beta')
 

@@ -1,4 +1,5 @@
-"""The simulated actuator: valves, flows, chambers and piston (MODEL.md section 2).
+"""
+The simulated actuator: valves, flows, chambers and piston (MODEL.md section 2).
 
 State ``x = [y, y', P_P, P_N, m_P, m_N]``: position (m, centred frame), velocity,
 chamber pressures (Pa abs) and the net air mass that has entered each chamber since
@@ -158,7 +159,8 @@ def integrate(x, u, p, f_ext, duration, n_steps):
 
 
 class PneumaticPlant:
-    """One simulated cylinder with four delayed on/off valves and its sensors.
+    """
+    One simulated cylinder with four delayed on/off valves and its sensors.
 
     Time is always an argument: ``command(t, valves)`` records what the valve driver
     was told at time t, ``advance(t_end, f_ext)`` integrates up to t_end, and
@@ -237,7 +239,7 @@ class PneumaticPlant:
                            float(self.external_force()) + n[3], tau, v)
 
     def chamber_volumes(self):
-        """Current (V_P, V_N) in m^3."""
+        """Return the current chamber volumes (V_P, V_N) in m^3."""
         p = self.params
         y = self.x[0]
         return (p.area_p * (p.stroke / 2 + y) + p.dead_volume_p,

@@ -1,4 +1,5 @@
-"""Position laws: the MBC sliding-mode controller (Sec. IV) and the SC baselines.
+"""
+Position laws: the MBC sliding-mode controller (Sec. IV) and the SC baselines.
 
 Integral sliding surface (eq. (11); (12) and (15) corrected, MODEL.md s.6), e = y - y_d:
 
@@ -14,8 +15,8 @@ M3|M5 (eps < s <= beta) and M2|M4 (-beta <= s < -eps), the choice by the sign of
 
 from collections import namedtuple
 
-from .mapping import PRESSURISING, ProfileSelector, duty_map
-from .model import B_FLOOR, ActuatorModel
+from .mapping import duty_map, PRESSURISING, ProfileSelector
+from .model import ActuatorModel, B_FLOOR
 from .params import EstimatorParams, MBCParams, ModelParams, SCParams
 from .signals import StateEstimator
 
@@ -99,7 +100,8 @@ class MBCController:
 
 
 def region_mode(s, eps, beta, n_modes, profile):
-    """Mode for switching variable s by the regions of Table XII (positive s -> M7 side).
+    """
+    Mode for switching variable s by the regions of Table XII (positive s -> M7 side).
 
     3 modes: M7 / M1 / M6.  7 modes: M7, M5|M3, M1, M2|M4, M6, the half modes
     pressurising (M5, M2) for profile 0 and venting (M3, M4) for profile 1.
@@ -154,5 +156,3 @@ def make_position_controller(name, sample_rate=500.0, mbc=None, sc=None, model=N
 def pwm_slots_for(name, period_slots):
     """Slots per PWM period a controller needs: its own for MBC, 1 (mode now) for SC."""
     return period_slots if name.upper().startswith('MBC') else 1
-
-

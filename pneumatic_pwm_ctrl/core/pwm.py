@@ -1,4 +1,5 @@
-"""Duty-cycle vector -> valve states per slot (MODEL.md section 5).
+"""
+Duty-cycle vector -> valve states per slot (MODEL.md section 5).
 
 The scheduler latches D at each PWM period start, quantises it to whole slots with
 the largest-remainder rule (the slot counts always sum to the period), orders the
@@ -29,8 +30,12 @@ def quantise(duty, n_slots):
 
 
 def order_modes(counts, last_mode, last_valves):
-    """Modes of a period in run order: start with ``last_mode`` if present, then the
-    remaining modes greedily by fewest valve switches from the previous one."""
+    """
+    Order the modes of a period for the fewest switches.
+
+    Start with ``last_mode`` if present, then take the remaining modes greedily by
+    fewest valve switches from the previous one.
+    """
     modes = [i + 1 for i, c in enumerate(counts) if c > 0]
     ordered = []
     prev_mode, prev_valves = last_mode, last_valves
@@ -46,7 +51,8 @@ def order_modes(counts, last_mode, last_valves):
 
 
 class PwmScheduler:
-    """Slot-by-slot PWM of a duty 9-vector over ``period_slots`` slots.
+    """
+    Slot-by-slot PWM of a duty 9-vector over ``period_slots`` slots.
 
     ``step(t, duty)`` is called once per slot (sample); the duty is latched only at
     a period start.  Counters: ``switches`` (valve transitions commanded so far) and
@@ -66,7 +72,7 @@ class PwmScheduler:
         self._sequence = [1] * period_slots
 
     def plan(self, duty):
-        """The mode of every slot of a period for duty D (does not change state)."""
+        """Return the mode of every slot of a period for duty D (changes no state)."""
         counts = quantise(duty, self.period_slots)
         if self.reorder:
             modes = order_modes(counts, self.mode, self.valves)

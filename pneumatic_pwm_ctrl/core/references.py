@@ -1,4 +1,5 @@
-"""Reference trajectories y_d(t) with their first three derivatives.
+"""
+Reference trajectories y_d(t) with their first three derivatives.
 
 Every reference is an object with ``sample(t) -> (y_d, y_d', y_d'', y_d''')`` in
 m, m/s, m/s^2, m/s^3 (centred frame), built from a plain dict so that scenario YAML,
@@ -22,12 +23,12 @@ class Steps:
         self.hold = float(hold)
 
     def sample(self, t):
-        """Reference at time t."""
+        """Return the reference at time t."""
         i = int(math.floor(t / self.hold + 1e-9)) % len(self.levels)
         return (self.levels[i], 0.0, 0.0, 0.0)
 
     def step_times(self, duration):
-        """Times at which the level changes, up to duration."""
+        """Return the times at which the level changes, up to duration."""
         n = int(duration / self.hold + 1e-9)
         return [k * self.hold for k in range(1, n + 1) if k * self.hold < duration]
 
@@ -39,7 +40,7 @@ class Sine:
         self.a, self.w, self.c = float(amplitude), 2 * math.pi * float(frequency), float(offset)
 
     def sample(self, t):
-        """Reference at time t."""
+        """Return the reference at time t."""
         s, c = math.sin(self.w * t), math.cos(self.w * t)
         a, w = self.a, self.w
         return (self.c + a * s, a * w * c, -a * w * w * s, -a * w ** 3 * c)
@@ -54,7 +55,7 @@ class Sawtooth:
         self.low, self.high, self.period = float(low), float(high), float(period)
 
     def sample(self, t):
-        """Reference at time t."""
+        """Return the reference at time t."""
         phase = (t / self.period) % 1.0
         slope = (self.high - self.low) / self.period
         return (self.low + (self.high - self.low) * phase, slope, 0.0, 0.0)
@@ -85,7 +86,7 @@ class Table:
         return cls(times, values)
 
     def sample(self, t):
-        """Reference at time t (held at the ends)."""
+        """Return the reference at time t (held at the ends)."""
         if t <= self.t[0]:
             return (self.y[0], 0.0, 0.0, 0.0)
         if t >= self.t[-1]:
@@ -110,4 +111,4 @@ def make_reference(spec):
             return Table.from_csv(spec['path'])
     except KeyError as exc:
         raise ValueError(f'reference kind {kind!r} needs the key {exc.args[0]!r}') from None
-    raise ValueError(f"unknown reference kind {kind!r}: use steps, sine, sawtooth or file")
+    raise ValueError(f'unknown reference kind {kind!r}: use steps, sine, sawtooth or file')

@@ -1,4 +1,5 @@
-"""The paper's experiments E1-E7 (EXPERIMENTS.md) as named scenarios, and YAML loading.
+"""
+The paper's experiments E1-E7 (EXPERIMENTS.md) as named scenarios, and YAML loading.
 
 Positions are in the centred frame (y = paper position - 50 mm).  Where the paper
 does not give a timing (hold times, sawtooth period) the value is an ASSUMPTION
@@ -10,8 +11,8 @@ groups ``scenario``, ``plant``, ``master_plant``, ``slave_plant``, ``model``, ``
 ``sc``, ``estimator``, ``pwm``, ``force``, ``operator``.  See README, "Scenario files".
 """
 
-from dataclasses import dataclass, field, replace
 import copy
+from dataclasses import dataclass, field, replace
 import os
 
 import yaml
@@ -40,14 +41,14 @@ class Scenario:
     params: dict = field(default_factory=dict)
 
     def with_overrides(self, groups):
-        """A copy with group overrides merged on top (later wins)."""
+        """Return a copy with group overrides merged on top (later wins)."""
         merged = copy.deepcopy(self.params)
         for g, vals in (groups or {}).items():
             merged.setdefault(g, {}).update(vals)
         return replace(self, params=merged)
 
     def build(self, group):
-        """Validated parameter set of ``group`` (master/slave_plant layer on plant)."""
+        """Return the validated parameter set of ``group`` (master/slave_plant on plant)."""
         cls = GROUPS[group]
         if group in ('master_plant', 'slave_plant'):
             base = PlantParams.from_dict(self.params.get('plant', {}))
@@ -134,7 +135,7 @@ def split_groups(raw, path='parameters'):
 
 
 def load_scenario(name_or_path):
-    """A named scenario (E1..E7) or a scenario YAML file, validated."""
+    """Load a named scenario (E1..E7) or a scenario YAML file, validated."""
     if name_or_path in SCENARIOS:
         sc = copy.deepcopy(SCENARIOS[name_or_path])
     else:

@@ -1,4 +1,5 @@
-"""Streaming filters, differentiators and the state estimator the laws use.
+"""
+Streaming filters, differentiators and the state estimator the laws use.
 
 Filters are designed with scipy.signal (2nd-order Butterworth, bilinear transform)
 and run sample by sample in plain Python (direct form II transposed), so one object
@@ -47,7 +48,7 @@ class Differentiator:
         self._t = None
 
     def __call__(self, t, x):
-        """Derivative estimate at time t."""
+        """Return the derivative estimate at time t."""
         if self._t is None or t <= self._t:
             d = 0.0 if self._t is None else self._last
         else:
@@ -57,7 +58,8 @@ class Differentiator:
 
 
 class StateEstimator:
-    """y' and y'' from the rig's sensors, never from the simulator's state (MODEL.md s.6).
+    """
+    y' and y'' from the rig's sensors, never from the simulator's state (MODEL.md s.6).
 
     Velocity: Butterworth-filtered position, differentiated.  Acceleration either
     from the force balance with measured pressures and load cell,
@@ -70,7 +72,8 @@ class StateEstimator:
         self.model = model
         self._fpos = Butterworth2(params.velocity_cutoff, sample_rate)
         self._dpos = Differentiator()
-        self._facc = Butterworth2(params.acceleration_cutoff, sample_rate)
+        self._facc = (Butterworth2(params.acceleration_cutoff, sample_rate)
+                      if params.acceleration_cutoff > 0 else (lambda x: x))
         self._dvel = Differentiator()
         self._force_balance = params.acceleration_source == 'force_balance'
 

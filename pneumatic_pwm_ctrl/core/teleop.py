@@ -1,4 +1,5 @@
-"""Force-position teleoperation pieces (paper Sec. V-C, MODEL.md s.9).
+"""
+Force-position teleoperation pieces (paper Sec. V-C, MODEL.md s.9).
 
 * :class:`OperatorIntent` - the hand's intended master position: three back-and-forth
   cycles of about 10 mm RMS in free space, then a push of about 2 s past the slave's
