@@ -1,17 +1,140 @@
-"""Placeholder for the pneumatic_experiment executable; its developer will replace this module."""
+"""
+pneumatic_experiment: run one scenario offline (no ROS) and print its metrics.
+
+    pneumatic_experiment --scenario E1 --controller MBC7 [--params FILE] [--seed N]
+                         [--duration S] [--json] [--bag DIR]
+
+Exit status: 0 done, 2 bad arguments or files (one line on stderr), 130 stopped by
+SIGINT/SIGTERM (the part simulated so far is still reported and written).
+"""
 
 import argparse
+import json
+import math
+import os
+import signal
 import sys
+import time
+
+from ..core.experiment import run
+from ..core.params import ParameterError
+from ..core.scenarios import load_scenario, read_param_yaml, SCENARIOS, split_groups
+
+CONTROLLERS = ('MBC3', 'MBC5', 'MBC7', 'SC3', 'SC7')
+JSON_KEYS = ('rms_mm', 'rms_percent', 'tnss_hz', 'total_switches', 'overshoot_mm',
+             'simulated_s', 'wall_s')
+TELEOP_KEYS = ('position_rms_mm', 'force_rms_n', 'contact_force_rms_n', 'master_switches',
+               'slave_switches', 'peak_env_force_n', 'contact_fraction')
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse that reports an error as one line and exit status 2."""
+
+    def error(self, message):
+        """Print 'prog: error: message' and exit 2."""
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def build_parser():
+    """Return the command-line parser."""
+    p = OneLineParser(prog='pneumatic_experiment', description=__doc__.split('\n')[1])
+    p.add_argument('--scenario', default='E1',
+                   help=f'named scenario ({", ".join(SCENARIOS)}) or a scenario YAML file')
+    p.add_argument('--controller', default='MBC7', type=str.upper, choices=CONTROLLERS,
+                   help='position law; for E7 the mode count (3 or 7) of the pair')
+    p.add_argument('--params', action='append', default=[], metavar='FILE',
+                   help='ROS-parameter YAML with group overrides (repeatable, later wins)')
+    p.add_argument('--seed', type=int, default=0, help='sensor-noise seed (default 0)')
+    p.add_argument('--duration', type=float, help='override the scenario duration (s)')
+    p.add_argument('--json', action='store_true', help='print one JSON object on stdout')
+    p.add_argument('--bag', metavar='DIR', help='write the run as a rosbag2 MCAP bag')
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    return p
+
+
+def _progress_printer(label, quiet):
+    start = time.perf_counter()
+    state = {'last': start}
+
+    def progress(fraction, sim_t):
+        now = time.perf_counter()
+        if quiet or now - state['last'] < 1.0:
+            return
+        state['last'] = now
+        rtf = sim_t / max(now - start, 1e-9)
+        print(f'[{label}] {100 * fraction:5.1f} %  {sim_t:7.2f} s simulated  '
+              f'{rtf:6.1f}x real time', file=sys.stderr, flush=True)
+    return progress
+
+
+def _clean(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def _raise_keyboard_interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def main(argv=None):
-    """Parse the command line, then report that pneumatic_experiment is not implemented yet."""
-    parser = argparse.ArgumentParser(
-        prog='pneumatic_experiment',
-        description='pneumatic_experiment (placeholder: not implemented yet).')
-    parser.parse_known_args(argv)
-    print('pneumatic_experiment: not implemented yet', file=sys.stderr)
-    return 2
+    """Entry point of pneumatic_experiment."""
+    args = build_parser().parse_args(argv)
+    prog = 'pneumatic_experiment'
+    try:
+        scenario = load_scenario(args.scenario)
+        for path in args.params:
+            scen, groups = split_groups(read_param_yaml(path), path)
+            if scen:
+                raise ParameterError(f'{path}: a --params file holds parameter groups only; '
+                                     f'put scenario keys in a --scenario file')
+            scenario = scenario.with_overrides(groups)
+        if args.duration is not None:
+            if not (args.duration > 0 and math.isfinite(args.duration)):
+                raise ParameterError(f'--duration must be > 0 s, got {args.duration}')
+            scenario.duration = args.duration
+        for g in ('plant', 'master_plant', 'slave_plant', 'model', 'mbc', 'sc', 'pwm'):
+            scenario.build(g)
+        if scenario.kind == 'teleop' and args.controller not in ('MBC3', 'MBC7'):
+            raise ParameterError(f'{scenario.name} is a teleoperation scenario: '
+                                 f'--controller MBC3 or MBC7')
+        if args.bag and os.path.exists(args.bag):
+            raise ParameterError(f'--bag {args.bag}: already exists, choose a new directory')
+    except (ParameterError, ValueError, OSError) as exc:
+        print(f'{prog}: error: {exc}', file=sys.stderr)
+        return 2
+
+    label = f'{scenario.name} {args.controller}'
+    old_term = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    try:
+        result = run(scenario, args.controller, args.seed,
+                     _progress_printer(label, args.quiet))
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+    if result.interrupted:
+        print(f'[{label}] stopped at {result.metrics.get("simulated_s", 0):.2f} s simulated; '
+              f'keeping what ran', file=sys.stderr)
+    if args.bag:
+        from ..bag.from_run import write_run_bag
+        write_run_bag(args.bag, result)
+
+    keys = JSON_KEYS + (TELEOP_KEYS if scenario.kind == 'teleop' else ())
+    out = {k: _clean(result.metrics.get(k)) for k in keys}
+    out.update(scenario=scenario.name, controller=result.controller, seed=args.seed,
+               interrupted=result.interrupted, bag=args.bag,
+               real_time_factor=_clean(result.metrics.get('simulated_s', 0)
+                                       / max(result.wall_s, 1e-9)))
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f'{scenario.name} ({scenario.description})')
+        print(f'controller {result.controller}, seed {args.seed}')
+        for k in keys + ('real_time_factor',):
+            v = out[k]
+            print(f'  {k:22s} {v:.4g}' if isinstance(v, float) else f'  {k:22s} {v}')
+        if args.bag:
+            print(f'  bag                    {args.bag}')
+    return 130 if result.interrupted else 0
 
 
 if __name__ == '__main__':
