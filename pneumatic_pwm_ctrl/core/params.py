@@ -283,11 +283,16 @@ class SCParams(ParamSet):
     """Switched baselines SC3/SC7 (MODEL.md s.7, ref. [30])."""
 
     group = 'sc'
-    omega: float = spec(60.0, 'rad/s', 1.0, 1000.0, 'surface bandwidth (same s as MBC)',
-                        'ASSUMPTION: the MBC surface, eq. (11)')
-    epsilon: float = spec(20.0, 'm/s^2', 0.0, 1e6, 'inner threshold eps (M1 band)',
+    omega: float = spec(60.0, 'rad/s', 1.0, 1000.0, 'surface bandwidth lambda',
+                        'ASSUMPTION: the MBC value')
+    integral: bool = spec(False, '', 0, 1,
+                          'true: the MBC surface (d/dt + w)^3 int(e) of eq. (11); false: '
+                          's = e\'\' + 2 w e\' + w^2 e (ref. [30] style, no windup)',
+                          'ASSUMPTION: [30] is not given; the integral surface winds up '
+                          'under bang-bang control (30 mm overshoot on E1)')
+    epsilon: float = spec(5.0, 'm/s^2', 0.0, 1e6, 'inner threshold eps (M1 band)',
                           'tuned once on E1, see docs/reproduction.md')
-    beta: float = spec(200.0, 'm/s^2', 0.0, 1e6, 'outer threshold beta (full modes)',
+    beta: float = spec(50.0, 'm/s^2', 0.0, 1e6, 'outer threshold beta (full modes)',
                        'tuned once on E1, see docs/reproduction.md')
     dwell: float = spec(0.04, 's', 0.0, 10.0, 'minimum time between vent/pressurise choices',
                         'App. A (40 ms)')

@@ -35,8 +35,10 @@ def one_hot(mode):
 class IntegralSurface:
     """Measured errors and the integral sliding surface s of eq. (11)."""
 
-    def __init__(self, omega, model: ActuatorModel, estimator: StateEstimator):
+    def __init__(self, omega, model: ActuatorModel, estimator: StateEstimator,
+                 integral=True):
         self.w = omega
+        self.use_integral = integral
         self.model = model
         self.estimator = estimator
         self.integral = 0.0
@@ -53,14 +55,17 @@ class IntegralSurface:
             self.integral += 0.5 * (e0 + self._e) * (t - self._t)
         self._t, self._e = t, e0
         w = self.w
-        s = e2 + 3 * w * e1 + 3 * w * w * e0 + w ** 3 * self.integral
+        if self.use_integral:
+            s = e2 + 3 * w * e1 + 3 * w * w * e0 + w ** 3 * self.integral
+        else:
+            s = e2 + 2 * w * e1 + w * w * e0
         return s, e0, e1, e2, act
 
 
-def _build_surface(omega, model_params, estimator_params, sample_rate):
+def _build_surface(omega, model_params, estimator_params, sample_rate, integral=True):
     model = ActuatorModel(model_params or ModelParams())
     est = StateEstimator(estimator_params or EstimatorParams(), model, sample_rate)
-    return IntegralSurface(omega, model, est)
+    return IntegralSurface(omega, model, est, integral)
 
 
 class MBCController:
@@ -128,7 +133,8 @@ class SwitchedController:
             raise ValueError(f'SC supports 3 or 7 modes, not {n_modes}')
         self.n_modes = n_modes
         self.params = (params or SCParams()).validate()
-        self.surface = _build_surface(self.params.omega, model, estimator, sample_rate)
+        self.surface = _build_surface(self.params.omega, model, estimator, sample_rate,
+                                      self.params.integral)
         self.selector = ProfileSelector('E1', self.params.dwell)
 
     def step(self, t, meas, ref):
