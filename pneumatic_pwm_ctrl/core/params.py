@@ -287,7 +287,7 @@ class SCParams(ParamSet):
                         'ASSUMPTION: the MBC value')
     integral: bool = spec(False, '', 0, 1,
                           'true: the MBC surface (d/dt + w)^3 int(e) of eq. (11); false: '
-                          's = e\'\' + 2 w e\' + w^2 e (ref. [30] style, no windup)',
+                          's = e" + 2 w e\' + w^2 e (ref. [30] style, no windup)',
                           'ASSUMPTION: [30] is not given; the integral surface winds up '
                           'under bang-bang control (30 mm overshoot on E1)')
     epsilon: float = spec(5.0, 'm/s^2', 0.0, 1e6, 'inner threshold eps (M1 band)',
