@@ -6,8 +6,6 @@ duties sum to 1, and the averaged jerk is ``sum_i d_i f_i = f + b6 u`` for u >= 
 ``f + b7 u`` for u < 0 (eq. (9)) with every mapping, so one law serves 3, 5 and 7 modes.
 """
 
-from .model import B_FLOOR
-
 PRESSURISING = 0   # Table III: M7 M5 M1 M2 M6 (also the 5-mode mapping)
 VENTING = 1        # Table IV:  M7 M3 M1 M4 M6
 
@@ -44,8 +42,8 @@ def _four_region(u, g_pos, g_neg, half_pos, half_neg):
 
 
 def _ratio(num, den):
-    """num/den clamped to [0, 1]; 0 when den is degenerate (then the full mode alone acts)."""
-    if den <= B_FLOOR:
+    """Return num/den clamped to [0, 1]; 0 when den is 0 (then the full mode alone acts)."""
+    if den <= 0.0:
         return 0.0
     return min(max(num / den, 0.0), 1.0)
 

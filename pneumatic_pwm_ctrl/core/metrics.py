@@ -39,20 +39,28 @@ def tnss(valves, duration):
     return total_switches(valves) / duration if duration > 0 else float('nan')
 
 
-def step_segments(t, ref_y, min_step=1e-6):
-    """Return [(start, end, from_level, to_level)] index ranges of the steps in ref_y."""
+def step_segments(t, ref_y, min_step=1e-6, y0=None):
+    """
+    Return [(start, end, from_level, to_level)] index ranges of the steps in ref_y.
+
+    With ``y0`` (the initial position) the run's first segment counts as a step from
+    y0 when it differs from the first level by more than min_step.
+    """
     ref_y = np.asarray(ref_y)
     jumps = np.flatnonzero(np.abs(np.diff(ref_y)) > min_step) + 1
     bounds = list(jumps) + [len(ref_y)]
-    return [(int(a), int(b), float(ref_y[a - 1]), float(ref_y[a]))
+    segs = [(int(a), int(b), float(ref_y[a - 1]), float(ref_y[a]))
             for a, b in zip(bounds[:-1], bounds[1:])]
+    if y0 is not None and len(ref_y) and abs(ref_y[0] - y0) > min_step:
+        segs.insert(0, (0, bounds[0], float(y0), float(ref_y[0])))
+    return segs
 
 
 def overshoots(t, y, ref_y):
     """Overshoot (m, >= 0) after each step: max of (y - level) * sign(step)."""
     y = np.asarray(y)
     out = []
-    for a, b, lo, hi in step_segments(t, ref_y):
+    for a, b, lo, hi in step_segments(t, ref_y, y0=y[0] if len(y) else None):
         direction = np.sign(hi - lo)
         out.append(max(0.0, float(np.max((y[a:b] - hi) * direction))))
     return out
@@ -67,7 +75,7 @@ def steady_transient_split(t, y, ref_y, valves, band_fraction=0.1, hold=0.2):
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     steady = np.zeros(len(t), dtype=bool)
     ptp, over = [], []
-    for a, b, lo, hi in step_segments(t, ref_y):
+    for a, b, lo, hi in step_segments(t, ref_y, y0=float(np.asarray(y)[0])):
         band = band_fraction * abs(hi - lo)
         outside = np.flatnonzero(np.abs(e[a:b]) > band)
         settle = a if outside.size == 0 else a + int(outside[-1]) + 1
@@ -96,7 +104,7 @@ def settles(t, y, ref_y, band):
     """For each step, True if |e| ends inside ``band`` (m) and stays until the next step."""
     e = np.asarray(y) - np.asarray(ref_y)
     res = []
-    for a, b, _, _ in step_segments(t, ref_y):
+    for a, b, _, _ in step_segments(t, ref_y, y0=float(np.asarray(y)[0])):
         outside = np.flatnonzero(np.abs(e[a:b]) > band)
         res.append(bool(outside.size == 0 or outside[-1] < (b - a) - 1))
     return res

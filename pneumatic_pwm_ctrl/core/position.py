@@ -91,7 +91,7 @@ class MBCController:
         if p.boundary_layer > 0.0:
             sg = min(max(s / p.boundary_layer, -1.0), 1.0)
         else:
-            sg = (s > 0.0) - (s < 0.0)
+            sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
         v = u_hat - k_gain * sg
         b6, b7 = act.b2 + act.b4, act.b3 + act.b5
         u = v / max(b6, B_FLOOR) if v >= 0.0 else v / max(b7, B_FLOOR)

@@ -1,0 +1,74 @@
+"""Closed loops offline: E1 stability for every controller, the pair, the JIT path."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+from pneumatic_pwm_ctrl.core.experiment import run
+from pneumatic_pwm_ctrl.core.metrics import settles
+from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(scope='module')
+def e1_runs():
+    """E1 with the four controllers the paper compares (seed 0)."""
+    sc = load_scenario('E1')
+    return {c: run(sc, c, 0) for c in ('SC3', 'SC7', 'MBC3', 'MBC7')}
+
+
+@pytest.mark.parametrize('controller', ['SC3', 'SC7', 'MBC3', 'MBC7'])
+def test_e1_every_step_settles_inside_2mm(e1_runs, controller):
+    """After each 4 cm step the error enters +-2 mm and stays there until the next step."""
+    r = e1_runs[controller]
+    d = r.actuators['actuator'].data
+    ok = settles(r.t, d['y_true'], d['ref'][:, 0], 0.002)
+    assert len(ok) == 6 and all(ok), ok
+    assert np.all(np.isfinite(d['y_true']))
+
+
+def test_e1_rms_errors_are_step_dominated(e1_runs):
+    """RMS of 4 cm steps every 2 s lies between 3 and 10 mm for all four laws."""
+    for c, r in e1_runs.items():
+        assert 3.0 < r.metrics['rms_mm'] < 10.0, (c, r.metrics)
+
+
+def test_offline_runs_are_deterministic():
+    """The same scenario and seed give bit-identical traces; another seed differs."""
+    sc = load_scenario('E1')
+    sc.duration = 1.0
+    a, b, c = run(sc, 'MBC7', 5), run(sc, 'MBC7', 5), run(sc, 'MBC7', 6)
+    da, db, dc = (x.actuators['actuator'].data for x in (a, b, c))
+    assert np.array_equal(da['y'], db['y']) and np.array_equal(da['duty'], db['duty'])
+    assert not np.array_equal(da['y'], dc['y'])
+
+
+def test_teleoperation_slave_follows_master():
+    """E7 (shortened): the slave tracks the master within a few mm, no NaN."""
+    sc = load_scenario('E7')
+    sc.duration = 9.0
+    r = run(sc, 'MBC7', 0)
+    m, s = r.actuators['master'].data, r.actuators['slave'].data
+    assert np.all(np.isfinite(m['y_true'])) and np.all(np.isfinite(s['y_true']))
+    assert r.metrics['position_rms_mm'] < 3.0
+    assert np.max(m['y_true']) > 0.0145          # the operator pushed into the wall
+    assert r.metrics['peak_env_force_n'] > 1.0
+
+
+def test_pure_python_path_matches_numba():
+    """PNEUMATIC_NO_JIT=1 (no numba) reproduces the compiled plant's run."""
+    code = ('import json,sys;from pneumatic_pwm_ctrl.core.scenarios import load_scenario;'
+            'from pneumatic_pwm_ctrl.core.experiment import run;'
+            's=load_scenario("E1");s.duration=0.3;r=run(s,"MBC7",0);'
+            'print(json.dumps(r.actuators["actuator"].data["y_true"].tolist()))')
+    outs = []
+    for flag in ('0', '1'):
+        env = dict(os.environ, PNEUMATIC_NO_JIT=flag, PYTHONPATH=REPO)
+        res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                             env=env, timeout=300, check=True)
+        outs.append(np.array(json.loads(res.stdout)))
+    assert outs[0] == pytest.approx(outs[1], rel=1e-9, abs=1e-12)

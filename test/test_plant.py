@@ -1,0 +1,156 @@
+"""The simulator's physics: conservation laws, valve delays, end stops, the third-order model."""
+
+import math
+
+import numpy as np
+from pneumatic_pwm_ctrl.core.model import ActuatorModel, mode_jerks
+from pneumatic_pwm_ctrl.core.modes import MODE_VALVES
+from pneumatic_pwm_ctrl.core.params import ModelParams, PlantParams
+from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
+import pytest
+
+IDEAL = {'position_noise': 0.0, 'pressure_noise': 0.0, 'force_noise': 0.0,
+         'coulomb_friction': 0.0, 'static_friction': 0.0, 'opening_delay': 0.0,
+         'closing_delay': 0.0, 'integration_step': 1e-6}
+
+
+def plant(**kw):
+    """Noise-free, friction-free, delay-free plant with overrides."""
+    return PneumaticPlant(PlantParams.from_dict({**IDEAL, **kw}))
+
+
+def test_sealed_chambers_keep_p_v_to_the_k_constant():
+    """All valves closed, piston pushed by an external force: P V^k is invariant."""
+    p = plant(polytropic=1.2)
+    k = p.params.polytropic
+    vp0, vn0 = p.chamber_volumes()
+    inv0 = (p.x[2] * vp0 ** k, p.x[3] * vn0 ** k)
+    t = 0.0
+    for force in (20.0, -30.0, 10.0):
+        t += 0.05
+        p.advance(t, force)
+    vp, vn = p.chamber_volumes()
+    assert abs(p.x[0]) > 1e-3  # it did move
+    assert p.x[2] * vp ** k == pytest.approx(inv0[0], rel=1e-8)
+    assert p.x[3] * vn ** k == pytest.approx(inv0[1], rel=1e-8)
+
+
+def test_flows_integrate_to_the_chambers_mass_change():
+    """Isothermal (k = 1): m = P V / (r T) changes by exactly the integrated flows."""
+    p = plant(polytropic=1.0)
+    rt = p.params.gas_constant * p.params.temperature
+
+    def masses():
+        vp, vn = p.chamber_volumes()
+        return p.x[2] * vp / rt, p.x[3] * vn / rt
+
+    m0 = masses()
+    t = 0.0
+    for valves in ((1, 0, 0, 1), (0, 1, 1, 0), (0, 0, 0, 1), (1, 0, 1, 0), (0, 1, 0, 1)):
+        p.command(t, valves)
+        t += 0.013
+        p.advance(t)
+    m1 = masses()
+    assert m1[0] - m0[0] == pytest.approx(p.x[4], rel=1e-7)
+    assert m1[1] - m0[1] == pytest.approx(p.x[5], rel=1e-7)
+    assert abs(p.x[4]) > 1e-7
+
+
+@pytest.mark.parametrize('mode', [1, 2, 3, 4, 5, 6, 7, 8, 9])
+def test_third_derivative_matches_the_controllers_model(mode):
+    """Finite-difference y''' of the simulation equals f + (-1)^i b_i (MODEL.md s.3)."""
+    p = plant(integration_step=1e-6)
+    model = ActuatorModel(ModelParams())
+    p.command(0.0, MODE_VALVES[mode - 1])
+    h = 2e-5
+    ts = [0.004 + i * h for i in range(5)]
+    ys, states = [], []
+    for t in ts:
+        p.advance(t)
+        ys.append(p.x[0])
+        states.append(p.x.copy())
+    y = np.array(ys)
+    jerk_fd = (y[4] - 2 * y[3] + 2 * y[1] - y[0]) / (2 * h ** 3)
+    x = states[2]
+    acc = (ys[3] - 2 * ys[2] + ys[1]) / h ** 2
+    act = model.evaluate(x[0], x[1], acc, x[2], x[3])
+    jerk_model = mode_jerks(act)[mode - 1]
+    scale = max(abs(act.b2), abs(act.b3), abs(act.b4), abs(act.b5), abs(act.f), 1.0)
+    assert jerk_fd == pytest.approx(jerk_model, abs=2e-3 * scale)
+
+
+def test_a_pulse_shorter_than_the_opening_delay_passes_no_air():
+    """1.3 ms opening / 0.2 ms closing: a 1.0 ms pulse never opens the valve."""
+    p = PneumaticPlant(PlantParams.from_dict({**IDEAL, 'opening_delay': 1.3e-3,
+                                              'closing_delay': 0.2e-3}))
+    p.command(0.0, (1, 0, 0, 0))
+    p.command(1.0e-3, (0, 0, 0, 0))
+    p.advance(0.01)
+    assert p.x[4] == 0.0
+    assert p.valve_switches == 0
+
+
+def test_a_2ms_pulse_is_open_for_0p9ms():
+    """A pulse of width T is open T - (1.3 - 0.2) ms: the air matches that window."""
+    delayed = PneumaticPlant(PlantParams.from_dict({**IDEAL, 'opening_delay': 1.3e-3,
+                                                    'closing_delay': 0.2e-3}))
+    ideal = plant()
+    delayed.command(0.0, (1, 0, 0, 0))
+    delayed.command(2.0e-3, (0, 0, 0, 0))
+    ideal.command(0.0, (1, 0, 0, 0))
+    ideal.command(0.9e-3, (0, 0, 0, 0))
+    delayed.advance(0.01)
+    ideal.advance(0.01)
+    assert delayed.x[4] == pytest.approx(ideal.x[4], rel=2e-3)
+    assert delayed.valve_switches == 2
+
+
+def test_full_drive_into_an_end_stop_for_10s_stays_finite():
+    """M6 for 10 s: the piston rests on +l/2, pressures go to P_S and P_E, no NaN."""
+    p = PneumaticPlant(PlantParams())
+    p.command(0.0, MODE_VALVES[5])
+    for k in range(1, 501):
+        p.advance(k * 0.02)
+        assert np.all(np.isfinite(p.x))
+    assert p.x[0] == pytest.approx(p.params.stroke / 2)
+    assert p.x[1] == 0.0
+    assert p.x[2] == pytest.approx(p.params.supply_pressure, rel=1e-3)
+    assert p.x[3] == pytest.approx(p.params.exhaust_pressure, rel=1e-3)
+
+
+def test_load_mass_adds_weight_and_inertia():
+    """A mass on the pulley accelerates the free piston at g m/(M + m)."""
+    p = plant(load_mass=1.0, viscous=0.0, initial_pressure_p=2e5, initial_pressure_n=2e5)
+    p.advance(1e-3)
+    acc = 2 * p.x[0] / (1e-3) ** 2
+    assert acc == pytest.approx(9.81 * 1.0 / 1.9, rel=1e-2)
+
+
+def test_measurement_noise_is_seeded_and_switchable():
+    """Same seed, same noise; zero std, exact readings."""
+    a, b = PneumaticPlant(PlantParams(), seed=3), PneumaticPlant(PlantParams(), seed=3)
+    assert a.measure() == b.measure()
+    c = plant()
+    m = c.measure()
+    assert m.y == c.x[0] and m.p_p == c.x[2] and m.p_n == c.x[3]
+
+
+def test_wall_pushes_back_only_in_contact():
+    """The soft wall gives -k_e (y - y_w) - b_e y' when y > y_w and never pulls."""
+    p = plant(wall_enabled=True, wall_position=0.0, initial_position=0.001)
+    assert p.external_force() == pytest.approx(-p.params.wall_stiffness * 0.001)
+    q = plant(wall_enabled=True, wall_position=0.01)
+    assert q.external_force() == 0.0
+
+
+def test_model_and_plant_share_the_pneumatic_spring():
+    """Closed valves at 2/2 bar: the stiffness k (A_P P_P/V_P + A_N P_N/V_N) A ~ 1.4 kN/m."""
+    p = plant()
+    vp, vn = p.chamber_volumes()
+    a, k = p.params.area_p, p.params.polytropic
+    stiffness = k * (a * p.x[2] / vp + a * p.x[3] / vn) * a
+    p.advance(0.5, 1.0)
+    # 1 N against the spring, after the viscous transient: deflection 1 N / stiffness.
+    assert abs(p.x[0]) == pytest.approx(1.0 / stiffness, rel=0.05)
+    assert 1000 < stiffness < 2000
+    assert math.isfinite(stiffness)
