@@ -40,3 +40,16 @@ def mass_flow(pu, pd, conductance, critical_ratio, laminar_ratio, temperature):
     x = (laminar_ratio - critical_ratio) / (1.0 - critical_ratio)
     slope = k * math.sqrt(1.0 - x * x) / (1.0 - laminar_ratio)
     return sign * slope * (hi - lo)
+
+
+@njit(cache=True)
+def valve_flows(p_s, p_e, p_p, p_n, conductance, critical_ratio, laminar_ratio, temperature):
+    """
+    Return the four open-valve flows of MODEL.md s.3, each clamped at 0 (kg/s).
+
+    (Q(P_S, P_P), Q(P_P, P_E), Q(P_N, P_E), Q(P_S, P_N)): the flows behind b2, b3, b4
+    and b5.  A reversed pressure difference gives no useful actuation, hence 0.
+    """
+    c, b, r, t = conductance, critical_ratio, laminar_ratio, temperature
+    return (max(mass_flow(p_s, p_p, c, b, r, t), 0.0), max(mass_flow(p_p, p_e, c, b, r, t), 0.0),
+            max(mass_flow(p_n, p_e, c, b, r, t), 0.0), max(mass_flow(p_s, p_n, c, b, r, t), 0.0))

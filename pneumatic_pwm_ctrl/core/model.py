@@ -14,7 +14,7 @@ controller's own (ModelParams), never the plant's.
 
 from collections import namedtuple
 
-from .flow import mass_flow
+from .flow import valve_flows
 from .params import ModelParams
 
 Actuation = namedtuple('Actuation', 'b2 b3 b4 b5 f e1')
@@ -46,14 +46,12 @@ class ActuatorModel:
         lp, ln = self.effective_lengths(y)
         cp = self._krt_m / lp
         cn = self._krt_m / ln
-        c, bcr, rl, t = p.conductance, p.critical_ratio, p.laminar_ratio, p.temperature
         ps, pe = p.supply_pressure, p.exhaust_pressure
         # Flows through an open valve in its intended direction; a reversed pressure
-        # difference (P_P > P_S, say) gives no useful actuation: clamp at 0 so b_i >= 0.
-        b2 = cp * max(mass_flow(ps, p_p, c, bcr, rl, t), 0.0)
-        b3 = cp * max(mass_flow(p_p, pe, c, bcr, rl, t), 0.0)
-        b4 = cn * max(mass_flow(p_n, pe, c, bcr, rl, t), 0.0)
-        b5 = cn * max(mass_flow(ps, p_n, c, bcr, rl, t), 0.0)
+        # difference (P_P > P_S, say) gives no useful actuation: clamped at 0, b_i >= 0.
+        q2, q3, q4, q5 = valve_flows(ps, pe, float(p_p), float(p_n), p.conductance,
+                                     p.critical_ratio, p.laminar_ratio, p.temperature)
+        b2, b3, b4, b5 = cp * q2, cp * q3, cn * q4, cn * q5
         f = (-(p.viscous / p.mass) * ydd
              - (p.polytropic / p.mass) * (p.area_p * p_p / lp + p.area_n * p_n / ln) * yd)
         return Actuation(b2, b3, b4, b5, f, (ps + pe) - (p_p + p_n))

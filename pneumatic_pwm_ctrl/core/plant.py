@@ -29,6 +29,7 @@ from .flow import mass_flow
 from .params import PlantParams
 
 GRAVITY = 9.81
+NOISE_BLOCK = 256    # sensor-noise rows drawn per RNG call
 
 # Index layout of the parameter vector handed to the compiled kernel.
 (_L2, _AP, _AN, _V0P, _V0N, _PS, _PE, _PATM, _K, _RT, _T, _BV, _M, _MLOAD,
@@ -77,14 +78,21 @@ def friction_force(v, p):
     """Smooth Stribeck dry friction: (F_c + (F_s - F_c) exp(-(v/v_s)^2)) tanh(v/v_eps)."""
     if p[_FS] == 0.0 and p[_FC] == 0.0:
         return 0.0
-    level = p[_FC] + (p[_FS] - p[_FC]) * math.exp(-(v / p[_VS]) ** 2)
-    return level * math.tanh(v / p[_VEPS])
+    r = v / p[_VS]
+    level = p[_FC]
+    if r * r < 40.0:            # exp(-40) ~ 4e-18: beyond it the Stribeck term is 0
+        level += (p[_FS] - p[_FC]) * math.exp(-r * r)
+    z = v / p[_VEPS]
+    if z > 20.0:                # tanh(20) = 1 - 8e-18
+        return level
+    if z < -20.0:
+        return -level
+    return level * math.tanh(z)
 
 
 @njit(cache=True)
-def chamber_flows(x, u, p):
+def chamber_flows(pp, pn, u, p):
     """Net mass flows (Q_P, Q_N) into the chambers for valve states u (kg/s)."""
-    pp, pn = x[2], x[3]
     qp = 0.0
     qn = 0.0
     if u[0] != 0.0:
@@ -99,15 +107,14 @@ def chamber_flows(x, u, p):
 
 
 @njit(cache=True)
-def derivatives(x, u, p, f_ext, dx):
-    """Right-hand side of the plant ODE (MODEL.md s.2) into dx."""
-    y, v, pp, pn = x[0], x[1], x[2], x[3]
+def derivatives(y, v, pp, pn, u, p, f_ext):
+    """Right-hand side of the plant ODE (MODEL.md s.2): (y', y'', P_P', P_N', Q_P, Q_N)."""
     vp = p[_AP] * (p[_L2] + y) + p[_V0P]
     vn = p[_AN] * (p[_L2] - y) + p[_V0N]
-    qp, qn = chamber_flows(x, u, p)
+    qp, qn = chamber_flows(pp, pn, u, p)
     k = p[_K]
-    dx[2] = (k * p[_RT] * qp - k * pp * p[_AP] * v) / vp
-    dx[3] = (k * p[_RT] * qn + k * pn * p[_AN] * v) / vn
+    dpp = (k * p[_RT] * qp - k * pp * p[_AP] * v) / vp
+    dpn = (k * p[_RT] * qn + k * pn * p[_AN] * v) / vn
     tau = p[_AP] * pp - p[_AN] * pn - (p[_AP] - p[_AN]) * p[_PATM]
     force = (tau - p[_BV] * v - friction_force(v, p) + f_ext
              + p[_MLOAD] * GRAVITY + wall_force(y, v, p))
@@ -116,46 +123,43 @@ def derivatives(x, u, p, f_ext, dx):
         acc = 0.0
     elif y <= -p[_L2] and v <= 0.0 and acc < 0.0:
         acc = 0.0
-    dx[0] = v
-    dx[1] = acc
-    dx[4] = qp
-    dx[5] = qn
+    return v, acc, dpp, dpn, qp, qn
 
 
 @njit(cache=True)
 def integrate(x, u, p, f_ext, duration, n_steps):
     """Advance x in place by ``duration`` with n_steps RK4 steps at constant valves."""
     h = duration / n_steps
-    k1 = np.empty(6)
-    k2 = np.empty(6)
-    k3 = np.empty(6)
-    k4 = np.empty(6)
-    xt = np.empty(6)
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    y, v, pp, pn, mp, mn = x[0], x[1], x[2], x[3], x[4], x[5]
     for _ in range(n_steps):
-        derivatives(x, u, p, f_ext, k1)
-        for i in range(6):
-            xt[i] = x[i] + 0.5 * h * k1[i]
-        derivatives(xt, u, p, f_ext, k2)
-        for i in range(6):
-            xt[i] = x[i] + 0.5 * h * k2[i]
-        derivatives(xt, u, p, f_ext, k3)
-        for i in range(6):
-            xt[i] = x[i] + h * k3[i]
-        derivatives(xt, u, p, f_ext, k4)
-        for i in range(6):
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if x[0] > p[_L2]:
-            x[0] = p[_L2]
-            if x[1] > 0.0:
-                x[1] = 0.0
-        elif x[0] < -p[_L2]:
-            x[0] = -p[_L2]
-            if x[1] < 0.0:
-                x[1] = 0.0
-        if x[2] < 1.0:
-            x[2] = 1.0
-        if x[3] < 1.0:
-            x[3] = 1.0
+        a1, b1, c1, d1, e1, f1 = derivatives(y, v, pp, pn, u, p, f_ext)
+        a2, b2, c2, d2, e2, f2 = derivatives(y + h2 * a1, v + h2 * b1, pp + h2 * c1,
+                                             pn + h2 * d1, u, p, f_ext)
+        a3, b3, c3, d3, e3, f3 = derivatives(y + h2 * a2, v + h2 * b2, pp + h2 * c2,
+                                             pn + h2 * d2, u, p, f_ext)
+        a4, b4, c4, d4, e4, f4 = derivatives(y + h * a3, v + h * b3, pp + h * c3,
+                                             pn + h * d3, u, p, f_ext)
+        y += h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        v += h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+        pp += h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+        pn += h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+        mp += h6 * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+        mn += h6 * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
+        if y > p[_L2]:
+            y = p[_L2]
+            if v > 0.0:
+                v = 0.0
+        elif y < -p[_L2]:
+            y = -p[_L2]
+            if v < 0.0:
+                v = 0.0
+        if pp < 1.0:
+            pp = 1.0
+        if pn < 1.0:
+            pn = 1.0
+    x[0], x[1], x[2], x[3], x[4], x[5] = y, v, pp, pn, mp, mn
 
 
 class PneumaticPlant:
@@ -182,6 +186,7 @@ class PneumaticPlant:
         self._rng = np.random.default_rng(seed)
         self._noise = np.array([p.position_noise, p.pressure_noise, p.pressure_noise,
                                 p.force_noise])
+        self._noise_block = []    # pre-drawn noise rows, consumed one per measure()
 
     @property
     def effective_valves(self):
@@ -229,7 +234,11 @@ class PneumaticPlant:
 
     def measure(self, t=None):
         """Sensor readings at the current time (LVDT, pressures, load cell) with noise."""
-        n = (self._rng.standard_normal(4) * self._noise).tolist()
+        if not self._noise_block:
+            # Draw in blocks (same stream as one row at a time, far fewer calls).
+            block = self._rng.standard_normal((NOISE_BLOCK, 4)) * self._noise
+            self._noise_block = block.tolist()[::-1]
+        n = self._noise_block.pop()
         p = self.params
         y, v, pp, pn = self.x[:4].tolist()
         pp += n[1]
