@@ -111,3 +111,15 @@ def test_sigint_keeps_what_ran(tmp_path):
     data = read_bag(bag)
     n = len(data.topics['/actuator/joint_states'])
     assert n == pytest.approx(result['simulated_s'] / 0.002, abs=1)
+
+
+def test_config_core_defaults_is_generated_from_the_code():
+    """config/core_defaults.yaml matches core/params.py (scripts/gen_config.py --check)."""
+    res = subprocess.run([sys.executable, os.path.join(REPO, 'scripts', 'gen_config.py'),
+                          '--check'], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    sc = load_scenario('E1')
+    from pneumatic_pwm_ctrl.core.scenarios import read_param_yaml, split_groups
+    _, groups = split_groups(read_param_yaml(os.path.join(REPO, 'config',
+                                                          'core_defaults.yaml')))
+    assert sc.with_overrides(groups).build('plant') == PlantParams()

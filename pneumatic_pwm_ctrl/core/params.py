@@ -64,6 +64,11 @@ class ParamSet:
                 if not isinstance(v, bool):
                     raise ParameterError(f'{cls.group}.{key} must be true or false, got {v!r}')
             elif isinstance(default, (int, float)) and not isinstance(default, bool):
+                if isinstance(v, str) and isinstance(default, float):
+                    try:    # YAML 1.1 reads 2e-06 (no dot) as a string
+                        v = float(v)
+                    except ValueError:
+                        pass
                 if isinstance(v, bool) or not isinstance(v, (int, float)):
                     raise ParameterError(f'{cls.group}.{key} must be a number, got {v!r}')
                 v = type(default)(v) if isinstance(default, float) else v
