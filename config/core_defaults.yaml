@@ -166,6 +166,14 @@
       sample_period: 0.002
       # slots per PWM period (10 ms / 2 ms); slots [1, 1000] (read-only at run time). Source: Sec. V-A
       period_slots: 5
+      # carry each period's duty rounding error into the next (first-order sigma-delta);. Source: beyond the paper; off = paper
+      carry_error: false
+      # choose pulse widths by the open time the delayed valves deliver (lengthen by t_open - t_close, drop unopenable);. Source: beyond the paper; off = paper
+      delay_compensation: false
+      # the scheduler's figure for the valves' opening delay; s [0, 0.1]. Source: Sec. V-A (identify on the rig)
+      valve_opening_delay: 0.0013
+      # the scheduler's figure for the valves' closing delay; s [0, 0.1]. Source: Sec. V-A (identify on the rig)
+      valve_closing_delay: 0.0002
     operator:
       # hand stiffness k_h; N/m [0, 100000]. Source: ASSUMPTION: relaxed grip, 200-500 N/m
       stiffness: 300.0

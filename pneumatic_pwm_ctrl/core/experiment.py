@@ -16,7 +16,7 @@ from .force import ForceController
 from .metrics import position_metrics, rms, total_switches
 from .plant import PneumaticPlant
 from .position import make_position_controller, pwm_slots_for
-from .pwm import PwmScheduler
+from .pwm import make_scheduler
 from .references import make_reference
 from .teleop import Coordinator, HandImpedance, OperatorIntent
 
@@ -83,8 +83,8 @@ def run_position(scenario, controller='MBC7', seed=0, progress=None):
     dt = pwm_p.sample_period
     ctrl = make_position_controller(controller, 1.0 / dt, scenario.build('mbc'),
                                     scenario.build('sc'), scenario.build('model'),
-                                    scenario.build('estimator'))
-    sched = PwmScheduler(pwm_slots_for(controller, pwm_p.period_slots))
+                                    scenario.build('estimator'), scenario.build('stiffness'))
+    sched = make_scheduler(pwm_p, pwm_slots_for(controller, pwm_p.period_slots))
     ref = make_reference(scenario.reference)
     plant = PneumaticPlant(plant_p, seed)
     n = int(round(scenario.duration / dt))
@@ -116,7 +116,7 @@ def run_position(scenario, controller='MBC7', seed=0, progress=None):
                                scenario.amplitude) if trace.n > 1 else {}
     metrics.update(simulated_s=trace.n * dt, wall_s=wall)
     params = {g: scenario.build(g).to_dict() for g in ('plant', 'model', 'mbc', 'sc',
-                                                       'estimator', 'pwm')}
+                                                       'estimator', 'pwm', 'stiffness')}
     return RunResult(scenario.name, controller, seed, t, {'actuator': trace}, metrics,
                      params, interrupted, wall)
 
@@ -136,8 +136,8 @@ def run_teleop(scenario, controller='MBC7', seed=0, progress=None):
     fctrl = ForceController(n_modes, scenario.build('force'), scenario.build('model'), 1.0 / dt)
     pctrl = make_position_controller(f'MBC{n_modes}', 1.0 / dt, scenario.build('mbc'),
                                      None, scenario.build('model'), scenario.build('estimator'))
-    msched = PwmScheduler(1)
-    ssched = PwmScheduler(pwm_p.period_slots)
+    msched = make_scheduler(pwm_p, 1)
+    ssched = make_scheduler(pwm_p)
     n = int(round(scenario.duration / dt))
     tm, ts = ActuatorTrace(n), ActuatorTrace(n)
     hand_force = np.zeros(n)

@@ -284,6 +284,21 @@ class MBCParams(ParamSet):
 
 
 @dataclass(frozen=True)
+class StiffnessParams(ParamSet):
+    """9-mode stiffness holding (core/stiffness.py; beyond the paper, its Sec. VI)."""
+
+    group = 'stiffness'
+    pressure_sum: float = spec(4e5, 'Pa', 1e4, 4e6,
+                               'set point of P_P + P_N (sets the pneumatic stiffness)',
+                               'default P_S + P_E: where the 7-mode loop sits (E1 = 0)')
+    bandwidth: float = spec(20.0, '1/s', 0.0, 1e4,
+                            'rate lambda of the pressure-sum correction', 'ASSUMPTION')
+    hysteresis: float = spec(0.2, '', 0.0, 10.0,
+                             'relative cost margin before the map leaves its last mode pair',
+                             'ASSUMPTION: limits pair chatter')
+
+
+@dataclass(frozen=True)
 class SCParams(ParamSet):
     """Switched baselines SC3/SC7 (MODEL.md s.7, ref. [30])."""
 
@@ -338,6 +353,19 @@ class PwmParams(ParamSet):
                                 'Sec. V-A: 500 Hz', read_only=True)
     period_slots: int = spec(5, 'slots', 1, 1000, 'slots per PWM period (10 ms / 2 ms)',
                              'Sec. V-A', read_only=True)
+    carry_error: bool = spec(False, '', 0, 1,
+                             "carry each period's duty rounding error into the next "
+                             '(first-order sigma-delta)', 'beyond the paper; off = paper')
+    delay_compensation: bool = spec(False, '', 0, 1,
+                                    'choose pulse widths by the open time the delayed valves '
+                                    'deliver (lengthen by t_open - t_close, drop unopenable)',
+                                    'beyond the paper; off = paper')
+    valve_opening_delay: float = spec(1.3e-3, 's', 0.0, 0.1,
+                                      "the scheduler's figure for the valves' opening delay",
+                                      'Sec. V-A (identify on the rig)')
+    valve_closing_delay: float = spec(0.2e-3, 's', 0.0, 0.1,
+                                      "the scheduler's figure for the valves' closing delay",
+                                      'Sec. V-A (identify on the rig)')
 
 
 @dataclass(frozen=True)

@@ -183,6 +183,7 @@ class PneumaticPlant:
         self._edges = []          # pending (t_effective, valve index, state), sorted
         self._f_ext = 0.0
         self.valve_switches = 0   # effective (delayed) valve transitions so far
+        self.open_time = [0.0, 0.0, 0.0, 0.0]   # s each valve has been open (effective)
         self._rng = np.random.default_rng(seed)
         self._noise = np.array([p.position_noise, p.pressure_noise, p.pressure_noise,
                                 p.force_noise])
@@ -220,6 +221,10 @@ class PneumaticPlant:
             if span > 1e-12:
                 integrate(self.x, self._effective, self._p, f_ext, span,
                           max(1, math.ceil(span / h - 1e-9)))
+                eff = self._effective
+                for i in range(4):
+                    if eff[i]:
+                        self.open_time[i] += span
             self.t = t_next
             while self._edges and self._edges[0][0] <= self.t:
                 _, i, state = self._edges.pop(0)

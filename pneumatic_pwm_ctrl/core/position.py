@@ -17,8 +17,9 @@ from collections import namedtuple
 
 from .mapping import duty_map, PRESSURISING, ProfileSelector
 from .model import ActuatorModel, B_FLOOR
-from .params import EstimatorParams, MBCParams, ModelParams, SCParams
+from .params import EstimatorParams, MBCParams, ModelParams, SCParams, StiffnessParams
 from .signals import StateEstimator
+from .stiffness import StiffnessMapping
 
 ControlOutput = namedtuple('ControlOutput', 'duty u s f b6 b7 profile')
 ControlOutput.__doc__ = ('One sample of a law: duty 9-vector, input u, surface s, drift f, '
@@ -69,16 +70,35 @@ def _build_surface(omega, model_params, estimator_params, sample_rate, integral=
 
 
 class MBCController:
-    """Model-based PWM sliding-mode position control for 3, 5 or 7 modes (eqs. 11-18)."""
+    """
+    Model-based PWM sliding-mode position control for 3, 5, 7 or 9 modes (eqs. 11-18).
+
+    9 modes (beyond the paper) map u through core.stiffness.StiffnessMapping, which
+    keeps eq. (9) and steers P_P + P_N to ``stiffness.pressure_sum``.
+    """
 
     def __init__(self, n_modes=7, params: MBCParams = None, model: ModelParams = None,
-                 estimator: EstimatorParams = None, sample_rate=500.0):
-        if n_modes not in (3, 5, 7):
-            raise ValueError(f'MBC supports 3, 5 or 7 modes, not {n_modes}')
+                 estimator: EstimatorParams = None, sample_rate=500.0,
+                 stiffness: StiffnessParams = None):
+        if n_modes not in (3, 5, 7, 9):
+            raise ValueError(f'MBC supports 3, 5, 7 or 9 modes, not {n_modes}')
         self.n_modes = n_modes
         self.params = (params or MBCParams()).validate()
         self.surface = _build_surface(self.params.omega, model, estimator, sample_rate)
         self.selector = ProfileSelector(self.params.profile_rule, self.params.profile_dwell)
+        self.stiffness = None
+        if n_modes == 9:
+            sp = (stiffness or StiffnessParams()).validate()
+            self.stiffness = StiffnessMapping(self.surface.model, sp.pressure_sum,
+                                              sp.bandwidth, sp.hysteresis)
+
+    def set_pressure_sum(self, pressure_sum):
+        """Change the 9-mode pressure-sum set point (Pa) while running."""
+        if self.stiffness is None:
+            raise ValueError('the pressure-sum set point needs 9 modes (MBC9)')
+        if not 1e4 <= pressure_sum <= 4e6:
+            raise ValueError(f'pressure sum {pressure_sum} Pa outside [1e4, 4e6] Pa')
+        self.stiffness.pressure_sum = pressure_sum
 
     def step(self, t, meas, ref):
         """One sample: measurement (Measurement-like), ref (y_d, y_d', y_d'', y_d''')."""
@@ -100,6 +120,9 @@ class MBCController:
             # the integral is pushing it.
             self.surface.freeze = abs(u) >= 1.0 and (u > 0.0) == (e0 < 0.0)
         u = min(max(u, -1.0), 1.0)
+        if self.stiffness is not None:
+            duty = self.stiffness.duty(u, act, meas.p_p, meas.p_n)
+            return ControlOutput(duty, u, s, f, b6, b7, 2)
         profile = self.selector.update(t, act) if self.n_modes == 7 else PRESSURISING
         return ControlOutput(duty_map(u, act, self.n_modes, profile), u, s, f, b6, b7, profile)
 
@@ -149,14 +172,14 @@ class SwitchedController:
 
 
 def make_position_controller(name, sample_rate=500.0, mbc=None, sc=None, model=None,
-                             estimator=None):
-    """Build 'MBC3' | 'MBC5' | 'MBC7' | 'SC3' | 'SC7'."""
+                             estimator=None, stiffness=None):
+    """Build 'MBC3' | 'MBC5' | 'MBC7' | 'MBC9' | 'SC3' | 'SC7'."""
     name = name.upper()
-    if name in ('MBC3', 'MBC5', 'MBC7'):
-        return MBCController(int(name[3]), mbc, model, estimator, sample_rate)
+    if name in ('MBC3', 'MBC5', 'MBC7', 'MBC9'):
+        return MBCController(int(name[3]), mbc, model, estimator, sample_rate, stiffness)
     if name in ('SC3', 'SC7'):
         return SwitchedController(int(name[2]), sc, model, estimator, sample_rate)
-    raise ValueError(f'unknown controller {name!r}: use MBC3, MBC5, MBC7, SC3 or SC7')
+    raise ValueError(f'unknown controller {name!r}: use MBC3, MBC5, MBC7, MBC9, SC3 or SC7')
 
 
 def pwm_slots_for(name, period_slots):

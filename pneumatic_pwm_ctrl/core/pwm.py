@@ -7,6 +7,19 @@ modes so the period starts with the mode the previous one ended with when it can
 (Sec. IV end), and emits U1..U4 each slot.  A switch is one valve changing state;
 TNSS = switches of all four valves / elapsed time.  With one slot per period the
 scheduler degenerates to "apply this mode now" (the switched controllers).
+
+Two options beyond the paper (both off by default, issue "beyond the paper"):
+
+* error-carrying quantisation: the slot count of each period's pulse mode is chosen
+  against ``d N + carry`` and the rounding error is carried into the next period
+  (first-order sigma-delta), so the duty averaged over periods matches the command
+  and the carry stays within one slot;
+* delay-aware PWM: a pulse that starts with a rising valve edge is open
+  ``w - (t_open - t_close)`` for a command of width w (MODEL.md s.2), and not at all
+  when w <= t_open - t_close.  The scheduler picks the slot count whose *delivered*
+  open time is closest to the command (so it lengthens pulses by the delay
+  difference, and drops those too short to open a valve); a pulse that continues
+  the previous period's last mode has no rising edge and loses nothing.
 """
 
 import math
@@ -50,6 +63,13 @@ def order_modes(counts, last_mode, last_valves):
     return ordered
 
 
+def make_scheduler(pwm, slots=None):
+    """Build the scheduler of PwmParams ``pwm`` (``slots`` overrides period_slots)."""
+    return PwmScheduler(pwm.period_slots if slots is None else slots, True, pwm.carry_error,
+                        pwm.delay_compensation, pwm.sample_period, pwm.valve_opening_delay,
+                        pwm.valve_closing_delay)
+
+
 class PwmScheduler:
     """
     Slot-by-slot PWM of a duty 9-vector over ``period_slots`` slots.
@@ -59,11 +79,16 @@ class PwmScheduler:
     ``periods``.
     """
 
-    def __init__(self, period_slots=5, reorder=True):
+    def __init__(self, period_slots=5, reorder=True, carry=False, delay_compensation=False,
+                 slot=0.002, opening_delay=1.3e-3, closing_delay=0.2e-3):
         if period_slots < 1:
             raise ValueError('period_slots must be >= 1')
         self.period_slots = period_slots
         self.reorder = reorder
+        self.carry_error = carry
+        self.compensate = delay_compensation
+        self.loss_slots = max(0.0, (opening_delay - closing_delay) / slot)
+        self.carry = [0.0] * 9    # carried slot error per mode (pulse mode of a pair)
         self.valves = (0, 0, 0, 0)
         self.mode = 1
         self.switches = 0
@@ -73,7 +98,39 @@ class PwmScheduler:
 
     def plan(self, duty):
         """Return the mode of every slot of a period for duty D (changes no state)."""
-        counts = quantise(duty, self.period_slots)
+        counts, _ = self._counts(duty)
+        return self._sequence_of(counts)
+
+    def _counts(self, duty):
+        """Slot counts for duty D and the carry they leave (options applied)."""
+        n = self.period_slots
+        present = [i for i in range(9) if duty[i] > 1e-12]
+        if n == 1 or not (self.carry_error or self.compensate) or len(present) != 2:
+            return quantise(duty, n), [0.0] * 9
+        a, b = present
+        va, vb = MODE_VALVES[a], MODE_VALVES[b]
+        if all(x <= y for x, y in zip(va, vb)):
+            base, pulse = a, b
+        elif all(y <= x for x, y in zip(va, vb)):
+            base, pulse = b, a
+        else:       # no pulse structure (never produced by the Table II-IV maps)
+            return quantise(duty, n), [0.0] * 9
+        loss = self.loss_slots if self.compensate and self.mode != pulse + 1 else 0.0
+        target = duty[pulse] * n + (self.carry[pulse] if self.carry_error else 0.0)
+        best, best_err = 0, abs(target)
+        for k in range(1, n + 1):
+            err = abs(target - max(0.0, k - loss))
+            if err < best_err - 1e-12:
+                best, best_err = k, err
+        counts = [0] * 9
+        counts[pulse], counts[base] = best, n - best
+        carry = [0.0] * 9
+        if self.carry_error:
+            carry[pulse] = target - max(0.0, best - loss)
+        return counts, carry
+
+    def _sequence_of(self, counts):
+        """Slot sequence of a period from slot counts (ordered when reorder is on)."""
         if self.reorder:
             modes = order_modes(counts, self.mode, self.valves)
         else:
@@ -86,7 +143,8 @@ class PwmScheduler:
     def step(self, t, duty):
         """Valve states U1..U4 for the slot starting at time t."""
         if self._slot == 0:
-            self._sequence = self.plan(duty)
+            counts, self.carry = self._counts(duty)
+            self._sequence = self._sequence_of(counts)
             self.periods += 1
         mode = self._sequence[self._slot]
         self._slot = (self._slot + 1) % self.period_slots

@@ -1,0 +1,95 @@
+"""
+9-mode stiffness-holding duty map (beyond the paper: its stated future work, Sec. VI).
+
+The position law asks for an averaged jerk ``J = f + b6 u`` (u >= 0) or ``f + b7 u``
+(u < 0), eq. (9).  Any two modes i, j whose jerks bracket J deliver it exactly with
+``d_j = (J - f_i) / (f_j - f_i)``, ``d_i = 1 - d_j`` (eq. (6)), so among all such pairs
+of the nine modes (Table I) this map picks the one whose averaged rate of change of
+the chamber pressure sum is closest to
+
+    Sigma'* = lambda (Sigma_ref - Sigma),      Sigma = P_P + P_N.
+
+The mode rates follow from the same flows as the b_i (MODEL.md s.3):
+``k r T Q_P / V_P = b2 M / A_P`` (M2), ``-b3 M / A_P`` (M3), ``-b4 M / A_N`` (M4),
+``b5 M / A_N`` (M5), and sums of these for M6..M9; M8 (vent both) and M9 (pressurise
+both) move the sum while barely moving the piston.  The pneumatic spring of the
+actuator, ``K = k (A_P^2 P_P / V_P + A_N^2 P_N / V_N)``, grows with the pressure sum,
+so holding Sigma holds the actuator's stiffness.
+"""
+
+from .model import mode_jerks
+from .modes import MODE_VALVES
+
+
+def pneumatic_stiffness(model, y, p_p, p_n):
+    """Return K = k (A_P^2 P_P / V_P + A_N^2 P_N / V_N) in N/m at position y."""
+    p = model.params
+    lp, ln = model.effective_lengths(y)
+    return p.polytropic * (p.area_p * p_p / lp + p.area_n * p_n / ln)
+
+
+def pressure_sum_for_stiffness(model, stiffness, y=0.0):
+    """Return the pressure sum that gives stiffness K at y with equal pressures (Pa)."""
+    half = pneumatic_stiffness(model, y, 1.0, 1.0)
+    return 2.0 * stiffness / half
+
+
+class StiffnessMapping:
+    """Pick the two-mode duty of the nine modes that also steers P_P + P_N."""
+
+    def __init__(self, model, pressure_sum=4e5, bandwidth=20.0, hysteresis=0.2):
+        self.model = model
+        self.pressure_sum = pressure_sum
+        self.bandwidth = bandwidth
+        self.hysteresis = hysteresis   # relative cost margin before leaving the last pair
+        m = model.params
+        self._kp = m.mass / m.area_p
+        self._kn = m.mass / m.area_n
+        self._pair = None
+
+    def mode_rates(self, act):
+        """Return d(P_P + P_N)/dt of each mode from inflow alone (Pa/s), index i - 1."""
+        qp = (act.b2 * self._kp, -act.b3 * self._kp)     # U1, U2 contributions
+        qn = (act.b5 * self._kn, -act.b4 * self._kn)     # U3, U4 contributions
+        return tuple(u1 * qp[0] + u2 * qp[1] + u3 * qn[0] + u4 * qn[1]
+                     for u1, u2, u3, u4 in MODE_VALVES)
+
+    def duty(self, u, act, p_p, p_n):
+        """Return the duty 9-vector for input u in [-1, 1] (eq. (9) preserved)."""
+        u = min(max(u, -1.0), 1.0)
+        jerk = act.f + ((act.b2 + act.b4) * u if u >= 0.0 else (act.b3 + act.b5) * u)
+        fj = mode_jerks(act)
+        rates = self.mode_rates(act)
+        want = self.bandwidth * (self.pressure_sum - (p_p + p_n))
+        best, best_cost, last_cost = None, float('inf'), None
+        for i in range(9):
+            for j in range(9):
+                if fj[i] > jerk or fj[j] < jerk:
+                    continue
+                if i == j:
+                    if fj[i] != jerk:
+                        continue
+                    dj = 1.0
+                else:
+                    span = fj[j] - fj[i]
+                    if span <= 1e-12:
+                        continue
+                    dj = (jerk - fj[i]) / span
+                cost = abs((1.0 - dj) * rates[i] + dj * rates[j] - want)
+                if (i, j) == self._pair:
+                    last_cost = (cost, dj)
+                if cost < best_cost:
+                    best, best_cost = (i, j, dj), cost
+        if best is None:            # cannot happen for |u| <= 1; keep the paper's map
+            from .mapping import duty_pressurising
+            return duty_pressurising(u, act.b2, act.b3, act.b4, act.b5)
+        if last_cost is not None and last_cost[0] <= best_cost * (1 + self.hysteresis) + 1.0:
+            i, j = self._pair
+            dj = last_cost[1]
+        else:
+            i, j, dj = best
+            self._pair = (i, j)
+        d = [0.0] * 9
+        d[i] += 1.0 - dj
+        d[j] += dj
+        return d
