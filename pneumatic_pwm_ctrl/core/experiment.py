@@ -18,6 +18,7 @@ from .plant import PneumaticPlant
 from .position import make_position_controller, pwm_slots_for
 from .pwm import make_scheduler
 from .references import make_reference
+from .scenarios import make_disturbance
 from .teleop import Coordinator, HandImpedance, OperatorIntent
 
 ACTUATOR_FIELDS = ('y', 'y_true', 'v_true', 'p_p', 'p_n', 'force', 'tau',
@@ -86,6 +87,7 @@ def run_position(scenario, controller='MBC7', seed=0, progress=None):
                                     scenario.build('estimator'), scenario.build('stiffness'))
     sched = make_scheduler(pwm_p, pwm_slots_for(controller, pwm_p.period_slots))
     ref = make_reference(scenario.reference)
+    disturbance = make_disturbance(scenario.disturbance)
     plant = PneumaticPlant(plant_p, seed)
     n = int(round(scenario.duration / dt))
     trace = ActuatorTrace(n)
@@ -101,7 +103,7 @@ def run_position(scenario, controller='MBC7', seed=0, progress=None):
             valves = sched.step(t, out.duty)
             plant.command(t, valves)
             trace.record(k, meas, plant.x, r, out, valves)
-            plant.advance((k + 1) * dt, 0.0)
+            plant.advance((k + 1) * dt, disturbance(t) if disturbance else 0.0)
             if progress and (k + 1) % every == 0:
                 progress((k + 1) / n, (k + 1) * dt)
         k = n

@@ -26,7 +26,8 @@ GROUPS = {
     'pwm': PwmParams, 'force': ForceParams, 'operator': OperatorParams,
     'stiffness': StiffnessParams,
 }
-SCENARIO_KEYS = {'name', 'base', 'description', 'kind', 'duration', 'amplitude', 'reference'}
+SCENARIO_KEYS = {'name', 'base', 'description', 'kind', 'duration', 'amplitude', 'reference',
+                 'disturbance'}
 
 
 @dataclass
@@ -40,6 +41,7 @@ class Scenario:
     amplitude: float               # m, the denominator of the RMS %
     reference: dict = None         # make_reference() spec, position scenarios
     params: dict = field(default_factory=dict)
+    disturbance: dict = None       # external force on the piston: {kind: step, time, force}
 
     def with_overrides(self, groups):
         """Return a copy with group overrides merged on top (later wins)."""
@@ -90,6 +92,23 @@ SCENARIOS = {
         'E7', 'force-position teleoperation, soft wall at 14.5 mm, 20 s (Fig. 15)',
         'teleop', 20.0, 0.014, None, {'slave_plant': {'wall_enabled': True}}),
 }
+
+
+def make_disturbance(spec):
+    """
+    Return f(t) -> external force on the piston (N, along +y) from a scenario spec.
+
+    None gives no force; {kind: step, time: T, force: F} gives F from time T on.
+    """
+    if spec is None:
+        return None
+    if not isinstance(spec, dict) or spec.get('kind') != 'step':
+        raise ValueError("use {kind: step, time: T, force: F}")
+    try:
+        t_step, force = float(spec['time']), float(spec['force'])
+    except (KeyError, TypeError, ValueError):
+        raise ValueError('a step needs numeric time (s) and force (N)') from None
+    return lambda t: force if t >= t_step else 0.0
 
 
 def read_param_yaml(path):
@@ -150,7 +169,8 @@ def load_scenario(name_or_path):
                                  f'{", ".join(SCENARIOS)}')
         sc = copy.deepcopy(SCENARIOS[base]) if base else Scenario(
             os.path.basename(name_or_path), '', 'position', 10.0, 0.0, None, {})
-        for key in ('name', 'description', 'kind', 'duration', 'amplitude', 'reference'):
+        for key in ('name', 'description', 'kind', 'duration', 'amplitude', 'reference',
+                    'disturbance'):
             if key in scen:
                 setattr(sc, key, scen[key])
         if sc.kind not in ('position', 'teleop'):
@@ -159,6 +179,10 @@ def load_scenario(name_or_path):
             raise ParameterError(f'{name_or_path}: scenario.duration must be > 0 s')
         if sc.kind == 'position' and not isinstance(sc.reference, dict):
             raise ParameterError(f'{name_or_path}: a position scenario needs scenario.reference')
+        try:
+            make_disturbance(sc.disturbance)
+        except ValueError as exc:
+            raise ParameterError(f'{name_or_path}: scenario.disturbance: {exc}') from None
         sc = sc.with_overrides(groups)
     for g in GROUPS:
         sc.build(g)   # validate every group now: fail before running
