@@ -96,8 +96,10 @@ def main():
             d = r.actuators['actuator'].data
             s = (d['p_p'] + d['p_n'])[r.t > 1.0].mean() / 1e5
             plain = plain or m
-            verdict = '' if label == 'MBC7 plain' else (goal(plain, m) if name != 'E5'
-                                                         else '(no goal on E5)')
+            if label == 'MBC7 plain':
+                verdict = ''
+            else:
+                verdict = goal(plain, m) if name != 'E5' else '(no goal on E5)'
             lines.append(f'| {name} | {label} | {m["rms_mm"]:.3f} | {m["tnss_hz"]:.1f} | '
                          f'{m["total_switches"]} | {s:.2f} | {verdict} |')
             print(f'{name} {label}: rms {m["rms_mm"]:.3f} tnss {m["tnss_hz"]:.1f}',

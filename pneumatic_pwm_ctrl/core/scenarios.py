@@ -103,7 +103,7 @@ def make_disturbance(spec):
     if spec is None:
         return None
     if not isinstance(spec, dict) or spec.get('kind') != 'step':
-        raise ValueError("use {kind: step, time: T, force: F}")
+        raise ValueError('use {kind: step, time: T, force: F}')
     try:
         t_step, force = float(spec['time']), float(spec['force'])
     except (KeyError, TypeError, ValueError):
