@@ -161,6 +161,8 @@
       dwell: 0.04
       # Butterworth (2nd order) cutoff on the force error; Hz [0.5, 240]. Source: Sec. V-A
       filter_cutoff: 10.0
+      # controlled force: 'load_cell' (-F_load, the hand interaction force, e_f = -tau_h - tau_e) or 'pressures' (actuator force);. Source: Sec. V-C; MODEL.md s.9
+      force_source: 'load_cell'
     pwm:
       # control sample period = slot length; s [0.0001, 0.1] (read-only at run time). Source: Sec. V-A: 500 Hz
       sample_period: 0.002

@@ -48,15 +48,22 @@ def test_offline_runs_are_deterministic():
 
 
 def test_teleoperation_slave_follows_master():
-    """E7 (shortened): the slave tracks the master within a few mm, no NaN."""
-    sc = load_scenario('E7')
-    sc.duration = 9.0
-    r = run(sc, 'MBC7', 0)
+    """
+    E7 (20 s): the slave follows the master and the hand feels the wall.
+
+    Stated bounds: slave-master correlation > 0.8 and position RMS error < 5 mm on a
+    master motion of about 8 mm RMS; in contact the mean hand force balances the mean
+    wall force within 2.5 N.
+    """
+    r = run(load_scenario('E7'), 'MBC7', 0)
     m, s = r.actuators['master'].data, r.actuators['slave'].data
     assert np.all(np.isfinite(m['y_true'])) and np.all(np.isfinite(s['y_true']))
-    assert r.metrics['position_rms_mm'] < 3.0
-    assert np.max(m['y_true']) > 0.0145          # the operator pushed into the wall
-    assert r.metrics['peak_env_force_n'] > 1.0
+    assert np.corrcoef(m['y_true'], s['y_true'])[0, 1] > 0.8
+    assert r.metrics['position_rms_mm'] < 5.0
+    contact = s['y_true'] > 0.0145
+    assert contact.mean() > 0.03                  # the operator pushed into the wall
+    assert r.metrics['peak_env_force_n'] > 2.0
+    assert abs(np.mean(m['force'][contact] + s['force'][contact])) < 2.5
 
 
 def test_pure_python_path_matches_numba():

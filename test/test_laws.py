@@ -4,7 +4,7 @@ import numpy as np
 from pneumatic_pwm_ctrl.core.force import ForceController
 from pneumatic_pwm_ctrl.core.mapping import PRESSURISING, VENTING
 from pneumatic_pwm_ctrl.core.model import ActuatorModel, mode_jerks
-from pneumatic_pwm_ctrl.core.params import MBCParams, SCParams
+from pneumatic_pwm_ctrl.core.params import ForceParams, MBCParams, SCParams
 from pneumatic_pwm_ctrl.core.plant import Measurement
 from pneumatic_pwm_ctrl.core.position import MBCController, region_mode, SwitchedController
 from pneumatic_pwm_ctrl.core.signals import Butterworth2
@@ -109,7 +109,7 @@ def test_switched_controller_picks_by_e1():
 def test_force_law_reduces_force_when_above_the_target():
     """e_f > 0 (tau above tau_d) gives s_f > 0 and a mode that lowers tau (M7/M3/M5)."""
     model = ActuatorModel()
-    f = ForceController(7)
+    f = ForceController(7, ForceParams(force_source='pressures'))
     m = meas(p_p=2.5e5, p_n=1.5e5)
     tau = model.actuator_force(m.p_p, m.p_n)
     out = None
@@ -117,10 +117,23 @@ def test_force_law_reduces_force_when_above_the_target():
         out = f.step(k * 0.002, m, tau - 5.0)
     assert out.s > 0
     assert np.argmax(out.duty) + 1 in (7, 3, 5)
-    g = ForceController(3)
+    g = ForceController(3, ForceParams(force_source='pressures'))
     for k in range(200):
         out = g.step(k * 0.002, m, tau + 5.0)
     assert np.argmax(out.duty) + 1 == 6
+
+
+def test_force_law_on_the_load_cell_controls_the_hand_force():
+    """Default source: tau = -F_load (force on the hand); above tau_d -> M7 side."""
+    f = ForceController(3)
+    out = None
+    for k in range(200):
+        out = f.step(k * 0.002, meas(force=-10.0), 5.0)     # pushes the hand with 10 N
+    assert out.s > 0 and np.argmax(out.duty) + 1 == 7
+    g = ForceController(3)
+    for k in range(200):
+        out = g.step(k * 0.002, meas(force=-1.0), 5.0)
+    assert out.s < 0 and np.argmax(out.duty) + 1 == 6
 
 
 def test_butterworth_matches_scipy_lfilter():

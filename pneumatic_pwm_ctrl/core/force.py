@@ -31,11 +31,22 @@ class ForceController:
         self._d1 = Differentiator()
         self._d2 = Differentiator()
         self.selector = ProfileSelector('E1', self.params.dwell)
+        self._from_load_cell = self.params.force_source == 'load_cell'
 
     def step(self, t, meas, tau_d):
-        """One sample from the measurement and the desired actuator force tau_d (N)."""
+        """
+        One sample from the measurement and the desired force tau_d (N).
+
+        The controlled force is ``force.force_source``: 'load_cell' (default) uses the
+        interaction force the piston exerts on what holds it, -F_load (the paper's
+        e_f = -tau_h - tau_e of Sec. V-C); 'pressures' uses the actuator force
+        tau = A_P P_P - A_N P_N - (A_P - A_N) P_atm (App. A, tau' = M y''').
+        """
         p = self.params
-        tau = self.model.actuator_force(meas.p_p, meas.p_n)
+        if self._from_load_cell:
+            tau = -meas.force      # force the piston exerts on the hand (-tau_h, Sec. V-C)
+        else:
+            tau = self.model.actuator_force(meas.p_p, meas.p_n)
         ef = self._filter(tau - tau_d)
         ef1 = self._d1(t, ef)
         ef2 = self._d2(t, ef1)

@@ -337,11 +337,17 @@ class ForceParams(ParamSet):
     filter_cutoff: float = spec(10.0, 'Hz', 0.5, 240.0,
                                 'Butterworth (2nd order) cutoff on the force error',
                                 'Sec. V-A')
+    force_source: str = spec('load_cell', '', 0, 0,
+                             "controlled force: 'load_cell' (-F_load, the hand interaction "
+                             "force, e_f = -tau_h - tau_e) or 'pressures' (actuator force)",
+                             'Sec. V-C; MODEL.md s.9')
 
     def check_consistency(self):
-        """Check eps <= beta."""
+        """Check eps <= beta and the force source."""
         if self.epsilon > self.beta:
             raise ParameterError('force.epsilon must not exceed force.beta')
+        if self.force_source not in ('load_cell', 'pressures'):
+            raise ParameterError("force.force_source must be 'load_cell' or 'pressures'")
 
 
 @dataclass(frozen=True)
