@@ -133,7 +133,7 @@
       boundary_layer: 0.0
       # freeze the integral of e while u is saturated against it;. Source: option (MODEL.md s.6); off in the paper
       anti_windup: false
-      # 7-mode profile choice: 'max_b' (larger b_i) or 'E1' (eq. B4);. Source: Sec. IV end / App. A
+      # 7-mode profile: automatic 'max_b' (larger b_i) or 'E1' (eq. B4), or fixed 'pressurising' / 'venting';. Source: Sec. IV end / App. A
       profile_rule: 'max_b'
       # minimum time between profile changes; s [0, 10]. Source: ASSUMPTION: one PWM period ("periodically", Sec. IV)
       profile_dwell: 0.01

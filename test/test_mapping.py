@@ -65,3 +65,11 @@ def test_profile_selector_respects_the_dwell():
     max_b = ProfileSelector('max_b', dwell=0.0)
     assert max_b.update(0.0, Actuation(1.0, 5.0, 5.0, 1.0, 0, 0)) == VENTING
     assert max_b.update(0.1, Actuation(5.0, 1.0, 1.0, 5.0, 0, 0)) == PRESSURISING
+
+
+def test_fixed_profiles_never_change():
+    """'pressurising' and 'venting' rules hold Table III or IV whatever the state."""
+    for rule, prof in (('pressurising', PRESSURISING), ('venting', VENTING)):
+        sel = ProfileSelector(rule, dwell=0.0)
+        for e1 in (-1e5, 1e5):
+            assert sel.update(0.0, Actuation(1.0, 9.0, 9.0, 1.0, 0.0, e1)) == prof

@@ -75,21 +75,26 @@ class ProfileSelector:
 
     rule 'max_b': pressurise when the pressurising half-modes deliver more,
     b2 + b5 >= b3 + b4 (Sec. IV: "based on the larger output actuation b_i");
-    rule 'E1': pressurise when E1 = (P_S + P_E) - (P_P + P_N) > 0 (eq. (B4)).
+    rule 'E1': pressurise when E1 = (P_S + P_E) - (P_P + P_N) > 0 (eq. (B4));
+    rules 'pressurising' and 'venting' fix the profile (Table III or IV).
     """
 
+    RULES = ('max_b', 'E1', 'pressurising', 'venting')
+
     def __init__(self, rule='max_b', dwell=0.01):
-        if rule not in ('max_b', 'E1'):
-            raise ValueError(f"unknown profile rule {rule!r}: use 'max_b' or 'E1'")
+        if rule not in self.RULES:
+            raise ValueError(f'unknown profile rule {rule!r}: use one of {self.RULES}')
         self.rule = rule
         self.dwell = dwell
-        self.profile = PRESSURISING
+        self.profile = VENTING if rule == 'venting' else PRESSURISING
         self._t_change = None
 
     def preferred(self, act):
         """Return the profile the rule asks for now, ignoring the dwell."""
         if self.rule == 'E1':
             return PRESSURISING if act.e1 > 0.0 else VENTING
+        if self.rule in ('pressurising', 'venting'):
+            return self.profile
         return PRESSURISING if act.b2 + act.b5 >= act.b3 + act.b4 else VENTING
 
     def update(self, t, act):

@@ -271,7 +271,8 @@ class MBCParams(ParamSet):
                              'freeze the integral of e while u is saturated against it',
                              'option (MODEL.md s.6); off in the paper')
     profile_rule: str = spec('max_b', '', 0, 0,
-                             "7-mode profile choice: 'max_b' (larger b_i) or 'E1' (eq. B4)",
+                             "7-mode profile: automatic 'max_b' (larger b_i) or 'E1' "
+                             "(eq. B4), or fixed 'pressurising' / 'venting'",
                              'Sec. IV end / App. A')
     profile_dwell: float = spec(0.01, 's', 0.0, 10.0,
                                 'minimum time between profile changes',
@@ -279,8 +280,9 @@ class MBCParams(ParamSet):
 
     def check_consistency(self):
         """Known profile rule."""
-        if self.profile_rule not in ('max_b', 'E1'):
-            raise ParameterError("mbc.profile_rule must be 'max_b' or 'E1'")
+        if self.profile_rule not in ('max_b', 'E1', 'pressurising', 'venting'):
+            raise ParameterError("mbc.profile_rule must be 'max_b', 'E1', 'pressurising' "
+                                 "or 'venting'")
 
 
 @dataclass(frozen=True)
