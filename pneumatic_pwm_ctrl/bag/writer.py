@@ -166,6 +166,28 @@ class BagWriter:
                       + (_dump_yaml(params) if params else '{}\n'))
         self.flush()
 
+    def set_parameters(self, parameters: dict) -> None:
+        """
+        Replace the stored parameters of an open bag ({node_name: {param: value}}).
+
+        Updates custom_data[PARAMETERS_KEY] and parameters.yaml; the next flush()
+        or close() writes them into metadata.yaml. For recorders that learn the
+        parameters of the run while it is going.
+        """
+        values = plain(parameters or {})
+        if not all(isinstance(v, dict) for v in values.values()):
+            raise BagError('parameters must be nested as {node_name: {param: value}}')
+        with self._lock:
+            if self._writer is None:
+                raise BagError(f'{self.path}: bag is not open')
+            self.parameters = values
+            self._writer.set_custom_data(PARAMETERS_KEY, json.dumps(values))
+            params = {node: {'ros__parameters': v} for node, v in values.items()}
+            _write_atomic(self.path / PARAMETERS_FILE,
+                          '# ROS parameters of the recorded run (for --ros-args '
+                          '--params-file)\n' + (_dump_yaml(params) if params else '{}\n'))
+            self._meta_count = -1
+
     @property
     def closed(self) -> bool:
         """Whether close() has run."""

@@ -1,18 +1,192 @@
-"""Placeholder for the bag_recorder executable; its developer will replace this module."""
+"""
+bag_recorder: every topic of the run into a rosbag2 MCAP bag (bag.BagWriter).
 
-import argparse
-import sys
+Subscribes raw (exact CDR bytes, never deserialised) to every actuator topic of
+docs/INTERFACES.md in each namespace of ``namespaces``, plus /clock, /diagnostics
+and /parameter_events, from the start, so nothing of sample 0 is missed.
+Timestamps: lockstep - the message's own header stamp (read from the CDR bytes),
+and sample n for the n-th message of an unstamped per-sample topic (duty_cycle,
+valve_command, controller_state); realtime - receive time.
+
+The parameters of every other node in the graph are fetched asynchronously with
+the parameter services (list_parameters, get_parameters) as nodes appear, kept up
+to date from /parameter_events, and stored with the bag (custom_data and
+parameters.yaml) when it closes.  Nothing here waits on the run.
+"""
+
+import importlib
+import struct
+import time
+
+from rclpy.node import Node
+
+from . import spec as graph_spec
+from .common import data_qos, NodeBase, run_node, SampleTime
+from .params import NodeParams
+from ..bag.writer import BagWriter
+
+_STAMP = struct.Struct('<iI')
+META_TOPICS = ('/diagnostics', '/parameter_events')
+
+
+def message_class(msgtype):
+    """Return the rclpy message class of 'pkg/msg/Name'."""
+    pkg, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+class BagRecorder(Node, NodeBase):
+    """The bag_recorder node."""
+
+    def __init__(self):
+        super().__init__('bag_recorder')
+        self.setup_common()
+        from rcl_interfaces.msg import ParameterEvent
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        self.p = NodeParams(self, 'bag_recorder')
+        path = self.p['bag_path']
+        if not path:
+            raise ValueError('bag_path is not set')
+        mode = self.p['clock_mode']
+        self.lockstep = mode == 'lockstep'
+        self.clock = SampleTime(self.p.groups['pwm'].sample_period, self.lockstep)
+        self.bag = BagWriter(path, {})
+        self.bag.open()
+        self.namespaces = ['/' + ns.strip().strip('/') for ns in
+                           self.p['namespaces'].split(',') if ns.strip()]
+        qos = data_qos(mode)
+        topics = {}
+        for ns in self.namespaces:
+            for name, msgtype in graph_spec.ACTUATOR_TOPICS.items():
+                topics[f'{ns}/{name}'] = (msgtype, name in graph_spec.UNSTAMPED)
+        topics['/clock'] = (graph_spec.CLOCK, False)
+        topics['/diagnostics'] = (graph_spec.DIAG, False)
+        topics['/parameter_events'] = (graph_spec.PEV, False)
+        self.counts = {}
+        meta_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        for topic, (msgtype, unstamped) in topics.items():
+            self.counts[topic] = 0
+            self.create_subscription(
+                message_class(msgtype), topic,
+                self._make_callback(topic, msgtype, unstamped, topic in META_TOPICS),
+                meta_qos if topic in META_TOPICS else qos, raw=True)
+        self.create_subscription(ParameterEvent, '/parameter_events', self._on_param_event,
+                                 meta_qos)
+        self.params = {}
+        self._asked = set()
+        self._param_clients = {}
+        self._last_data = None
+        steady = self._steady()
+        self.create_timer(1.0, self._discover, clock=steady)
+        if self.p['idle_exit'] > 0:
+            self.create_timer(0.2, self._idle_check, clock=steady)
+        self.counters['messages'] = 0
+
+    @staticmethod
+    def _steady():
+        from rclpy.clock import Clock, ClockType
+        return Clock(clock_type=ClockType.STEADY_TIME)
+
+    def _make_callback(self, topic, msgtype, unstamped, meta):
+        write = self.bag.write_raw
+        counts = self.counts
+        counters = self.counters
+        lockstep = self.lockstep
+        dt_ns = self.clock.dt_ns
+        clock = self.get_clock()
+
+        def callback(data):
+            n = counts[topic]
+            counts[topic] = n + 1
+            if lockstep:
+                if unstamped:
+                    t_ns = n * dt_ns
+                else:
+                    sec, nsec = _STAMP.unpack_from(data, 4)
+                    t_ns = sec * 1_000_000_000 + nsec
+            else:
+                t_ns = clock.now().nanoseconds
+            write(topic, msgtype, t_ns, data)
+            counters['messages'] += 1
+            if not meta:
+                self._last_data = time.monotonic()
+        return callback
+
+    # --- parameters --------------------------------------------------------------
+    def _discover(self):
+        """Ask every new node in the graph for its parameters (asynchronously)."""
+        from rclpy.parameter_client import AsyncParameterClient
+        me = self.get_fully_qualified_name()
+        for name, ns in self.get_node_names_and_namespaces():
+            fqn = f"{ns.rstrip('/')}/{name}"
+            if fqn == me or fqn in self._asked or name.startswith('_'):
+                continue
+            client = self._param_clients.get(fqn)
+            if client is None:
+                client = self._param_clients[fqn] = AsyncParameterClient(self, fqn)
+            if client.services_are_ready():
+                self._asked.add(fqn)
+                self._ask(fqn, client)
+
+    def _ask(self, fqn, client):
+        from rclpy.parameter import parameter_value_to_python
+
+        def got_values(future, names):
+            res = future.result()
+            if res is not None:
+                self.params[fqn] = {n: parameter_value_to_python(v)
+                                    for n, v in zip(names, res.values)}
+
+        def got_names(future):
+            res = future.result()
+            if res is not None:
+                names = sorted(res.result.names)
+                client.get_parameters(names).add_done_callback(
+                    lambda f: got_values(f, names))
+
+        client.list_parameters().add_done_callback(got_names)
+
+    def _on_param_event(self, event):
+        from rclpy.parameter import parameter_value_to_python
+        store = self.params.get(event.node)
+        if store is None:
+            return
+        for p in list(event.new_parameters) + list(event.changed_parameters):
+            store[p.name] = parameter_value_to_python(p.value)
+        for p in event.deleted_parameters:
+            store.pop(p.name, None)
+
+    # --- end ---------------------------------------------------------------------
+    def _idle_check(self):
+        if self._last_data is not None and \
+                time.monotonic() - self._last_data > self.p['idle_exit']:
+            self.get_logger().info(f'no data for {self.p["idle_exit"]} s: closing the bag')
+            self.finish()
+
+    def diagnostic_values(self):
+        """Counters plus the number of nodes whose parameters are held."""
+        out = super().diagnostic_values()
+        out['nodes_with_parameters'] = len(self.params)
+        return out
+
+    def close(self):
+        """Store the parameters and close the bag (a complete, indexed bag)."""
+        if self.bag.closed:
+            return
+        mine = {k: v for k, v in self.p.values.items()}
+        params = dict(self.params)
+        params[self.get_fully_qualified_name()] = mine
+        try:
+            self.bag.set_parameters(params)
+        finally:
+            self.bag.close()
 
 
 def main(argv=None):
-    """Parse the command line, then report that bag_recorder is not implemented yet."""
-    parser = argparse.ArgumentParser(
-        prog='bag_recorder',
-        description='bag_recorder (placeholder: not implemented yet).')
-    parser.parse_known_args(argv)
-    print('bag_recorder: not implemented yet', file=sys.stderr)
-    return 2
+    """Run the bag_recorder node."""
+    return run_node(BagRecorder, 'bag_recorder', __doc__.strip().splitlines()[0], argv)
 
 
 if __name__ == '__main__':
+    import sys
     sys.exit(main())

@@ -1,18 +1,342 @@
-"""Placeholder for the plant_sim executable; its developer will replace this module."""
+"""
+plant_sim: one simulated actuator (core.plant.PneumaticPlant) as a ROS node.
 
-import argparse
-import sys
+Publishes pressure_p, pressure_n, load_cell and then joint_states each sample;
+takes valve_command (U1..U4) and external_force (N along +y).
+
+Lockstep protocol (clock_mode lockstep, every node use_sim_time):
+
+1. The clock owner (``clock_owner: true``, one per run) publishes /clock t_k,
+   then its sensors stamped t_k; a follower publishes its sensors stamped t_k
+   when /clock t_k arrives.
+2. Controllers wait for all their inputs stamped t_k, publish duty_cycle; the
+   scheduler publishes valve_command (one per sample, so the n-th valve_command
+   is sample n: reliable, keep-all delivery keeps the order).
+3. A plant steps ``command(t_k, valves); advance(t_{k+1}, f_ext)`` once it holds
+   the valve_command of sample k (and external_force stamped t_k when
+   ``wait_for_external_force``); a follower then publishes lockstep_ready t_{k+1}.
+4. The owner publishes /clock t_{k+1} only when it has stepped and every peer in
+   ``lockstep_peers`` reported lockstep_ready t_{k+1}.
+
+Before sample 0 the owner waits until the nodes in ``wait_for_nodes`` are in the
+graph and its own endpoints are matched, then ``startup_delay``.  Every plant
+stops after ``duration`` (the sample count of the offline runner).
+
+Realtime: a wall timer at the sample rate steps the plant with the latest valve
+command and force; late timer ticks, missed samples (no fresh valve_command since
+the previous tick) and the sensor-to-valve latency are reported on /diagnostics.
+"""
+
+from collections import deque
+import time
+
+import numpy as np
+from rclpy.node import Node
+
+from .common import (check_valves, data_qos, finite, NodeBase, run_node, SampleTime,
+                     set_stamp, stamp_to_ns)
+from .params import NodeParams
+from ..core.plant import PneumaticPlant
+
+LATENCY_BUFFER = 1 << 16
+
+
+def _update_live(plant, new):
+    """Apply live-safe plant parameter changes to a running PneumaticPlant."""
+    from ..core.plant import param_vector
+    plant.params = new
+    plant._p[:] = param_vector(new)
+    plant._noise[:] = (new.position_noise, new.pressure_noise, new.pressure_noise,
+                       new.force_noise)
+
+
+class PlantSim(Node, NodeBase):
+    """The plant_sim node (see the module docstring for the lockstep protocol)."""
+
+    def __init__(self):
+        super().__init__('plant_sim')
+        self.setup_common(hardware_id='simulated actuator')
+        from geometry_msgs.msg import WrenchStamped
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import FluidPressure, JointState
+        from std_msgs.msg import UInt8MultiArray
+
+        self.p = NodeParams(self, 'plant_sim', {'plant': 'plant_group'})
+        self.p.on_change = self._on_params
+        mode = self.p['clock_mode']
+        self.lockstep = mode == 'lockstep'
+        self.owner = self.lockstep and self.p['clock_owner']
+        pwm = self.p.groups['pwm']
+        self.dt = pwm.sample_period
+        self.clock = SampleTime(self.dt, self.lockstep)
+        self.plant = PneumaticPlant(self.p.groups['plant'], self.p['seed'])
+        duration = self.p['duration']
+        if duration <= 0 and self.p.scenario is not None:
+            duration = self.p.scenario.duration
+        self.n_total = int(round(duration / self.dt)) if duration > 0 else None
+        self.wait_ext = self.lockstep and self.p['wait_for_external_force']
+
+        qos = data_qos(mode)
+        self.pub_js = self.create_publisher(JointState, 'joint_states', qos)
+        self.pub_pp = self.create_publisher(FluidPressure, 'pressure_p', qos)
+        self.pub_pn = self.create_publisher(FluidPressure, 'pressure_n', qos)
+        self.pub_lc = self.create_publisher(WrenchStamped, 'load_cell', qos)
+        self.create_subscription(UInt8MultiArray, 'valve_command', self._on_valves, qos)
+        self.create_subscription(WrenchStamped, 'external_force', self._on_force, qos)
+
+        var = self.plant.params.pressure_noise ** 2
+        self.m_js = JointState(name=['piston'], position=[0.0], velocity=[0.0], effort=[0.0])
+        self.m_pp = FluidPressure(variance=var)
+        self.m_pn = FluidPressure(variance=var)
+        self.m_lc = WrenchStamped()
+        self.m_clock = Clock()
+
+        self.k = 0                 # plant time is k * dt
+        self.published = -1        # last sample whose sensors went out
+        self.valves = deque()
+        self.forces = deque()      # lockstep: (k, f) in arrival order
+        self.f_ext = 0.0
+        self.latest_valves = (0, 0, 0, 0)
+        self.counters.update(late_ticks=0, missed_samples=0, valve_switches=0,
+                             stalled_waits=0)
+        if self.lockstep:
+            if self.owner:
+                self.pub_clock = self.create_publisher(Clock, '/clock', qos)
+                self.peers = [p.strip().rstrip('/') for p in
+                              self.p['lockstep_peers'].split(',') if p.strip()]
+                self.peer_ready = {p: 0 for p in self.peers}
+                for peer in self.peers:
+                    self.create_subscription(
+                        Clock, f'{peer}/lockstep_ready',
+                        lambda msg, peer=peer: self._on_peer_ready(peer, msg), qos)
+                self.wait_nodes = [n.strip() for n in self.p['wait_for_nodes'].split(',')
+                                   if n.strip()]
+                self._graph_up_at = None
+                self._start_timer = self.create_timer(0.1, self._startup_check,
+                                                      clock=self._steady())
+            else:
+                self.pub_ready = self.create_publisher(Clock, 'lockstep_ready', qos)
+                self.pending_clock = None
+                self.create_subscription(Clock, '/clock', self._on_clock, qos)
+        else:
+            self._lat = np.zeros(LATENCY_BUFFER)
+            self._pub_wall = np.zeros(LATENCY_BUFFER, dtype=np.int64)
+            self._n_lat = 0
+            self._n_cmd = 0
+            self._fresh = False
+            self._t0 = None
+            self._timer = self.create_timer(self.dt, self._tick, clock=self._steady())
+        self._last_progress = time.monotonic()
+
+    @staticmethod
+    def _steady():
+        from rclpy.clock import Clock, ClockType
+        return Clock(clock_type=ClockType.STEADY_TIME)
+
+    def _on_params(self, group, new):
+        if group == 'plant':
+            _update_live(self.plant, new)
+            var = new.pressure_noise ** 2
+            self.m_pp.variance = self.m_pn.variance = var
+
+    # --- sensors ---------------------------------------------------------------
+    def _publish_sensors(self, k, stamp_ns):
+        """Measure at t_k and publish pressures, load cell, then joint_states."""
+        m = self.plant.measure(k * self.dt if self.lockstep else None)
+        for msg in (self.m_pp, self.m_pn, self.m_lc, self.m_js):
+            set_stamp(msg.header.stamp, stamp_ns)
+        self.m_pp.fluid_pressure = m.p_p
+        self.m_pn.fluid_pressure = m.p_n
+        self.m_lc.wrench.force.x = m.force
+        js = self.m_js
+        js.position[0] = m.y
+        js.velocity[0] = m.velocity
+        js.effort[0] = m.tau
+        self.pub_pp.publish(self.m_pp)
+        self.pub_pn.publish(self.m_pn)
+        self.pub_lc.publish(self.m_lc)
+        self.pub_js.publish(js)
+        self.published = k
+        self.counters['samples'] += 1
+
+    # --- inputs ----------------------------------------------------------------
+    def _on_valves(self, msg):
+        reason = check_valves(msg.data)
+        if reason:
+            self.reject(reason)
+            return
+        if self.lockstep:
+            self.valves.append(tuple(msg.data))
+            self._try_step()
+        else:
+            self.latest_valves = tuple(msg.data)
+            self._fresh = True
+            n = self._n_cmd
+            self._n_cmd += 1
+            if n < self.counters['samples']:
+                i = self._n_lat % LATENCY_BUFFER
+                self._lat[i] = (time.monotonic_ns() - self._pub_wall[n % LATENCY_BUFFER]) * 1e-9
+                self._n_lat += 1
+
+    def _on_force(self, msg):
+        f = msg.wrench.force.x
+        if not finite(f):
+            self.reject('external_force is not finite')
+            return
+        if self.wait_ext:
+            self.forces.append((self.clock.index(stamp_to_ns(msg.header.stamp)), f))
+            self._try_step()
+        else:
+            self.f_ext = f
+
+    # --- lockstep --------------------------------------------------------------
+    def _try_step(self):
+        """Step once the valve command (and force) of the published sample are in."""
+        while self.published == self.k and self.valves:
+            if self.wait_ext:
+                while self.forces and self.forces[0][0] < self.k:
+                    self.forces.popleft()
+                if not self.forces or self.forces[0][0] != self.k:
+                    return
+                f = self.forces.popleft()[1]
+            else:
+                f = self.f_ext
+            valves = self.valves.popleft()
+            k = self.k
+            self.plant.command(k * self.dt, valves)
+            self.plant.advance((k + 1) * self.dt, f)
+            self.k = k + 1
+            self._last_progress = time.monotonic()
+            if self.owner:
+                self._try_clock()
+            else:
+                set_stamp(self.m_clock.clock, self.clock.stamp_ns(self.k))
+                self.pub_ready.publish(self.m_clock)
+                if self.n_total is not None and self.k >= self.n_total:
+                    self.finish()
+                elif self.pending_clock == self.k:
+                    self._publish_sensors(self.k, self.clock.stamp_ns(self.k))
+
+    def _try_clock(self):
+        """Owner: advance /clock once it and every peer stepped to sample k."""
+        if self.k <= self.published:
+            return
+        for peer in self.peers:
+            if self.peer_ready[peer] < self.k:
+                return
+        if self.n_total is not None and self.k >= self.n_total:
+            self.finish()
+            return
+        self._publish_clock_and_sensors(self.k)
+
+    def _publish_clock_and_sensors(self, k):
+        t_ns = self.clock.stamp_ns(k)
+        set_stamp(self.m_clock.clock, t_ns)
+        self.pub_clock.publish(self.m_clock)
+        self._publish_sensors(k, t_ns)
+
+    def _on_peer_ready(self, peer, msg):
+        self.peer_ready[peer] = self.clock.index(stamp_to_ns(msg.clock))
+        self._try_clock()
+
+    def _on_clock(self, msg):
+        kc = self.clock.index(stamp_to_ns(msg.clock))
+        if kc == self.k and self.published < kc:
+            self._publish_sensors(kc, self.clock.stamp_ns(kc))
+        elif kc > self.k:
+            self.pending_clock = kc
+
+    def _startup_check(self):
+        """Owner: start sample 0 once the graph is up and settled."""
+        names = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
+        missing = [n for n in self.wait_nodes if n not in names]
+        matched = (self.pub_js.get_subscription_count() > 0
+                   and self.count_publishers(self.resolve_topic_name('valve_command')) > 0)
+        for peer in self.peers:
+            matched = matched and self.count_publishers(f'{peer}/lockstep_ready') > 0
+        if missing or not matched:
+            self._graph_up_at = None
+            self.get_logger().info(
+                f'lockstep: waiting for {", ".join(missing) or "endpoint matching"}',
+                throttle_duration_sec=5.0)
+            return
+        now = time.monotonic()
+        if self._graph_up_at is None:
+            self._graph_up_at = now
+        if now - self._graph_up_at < self.p['startup_delay']:
+            return
+        self._start_timer.cancel()
+        self.destroy_timer(self._start_timer)
+        self.get_logger().info('lockstep: graph up, starting at t = 0')
+        self._last_progress = time.monotonic()
+        self._publish_clock_and_sensors(0)
+
+    # --- realtime --------------------------------------------------------------
+    def _tick(self):
+        now = time.monotonic_ns()
+        dt_ns = self.clock.dt_ns
+        if self._t0 is None:
+            self._t0 = now
+            self._stamp_and_publish(now)
+            return
+        due = (now - self._t0) // dt_ns
+        steps = due - self.k
+        if steps <= 0:
+            return
+        if now - (self._t0 + due * dt_ns) > dt_ns // 2:
+            self.counters['late_ticks'] += 1
+        if steps > 1:
+            self.counters['late_ticks'] += steps - 1
+        if not self._fresh:
+            self.counters['missed_samples'] += 1
+        self._fresh = False
+        k = self.k
+        self.plant.command(k * self.dt, self.latest_valves)
+        self.plant.advance((k + steps) * self.dt, self.f_ext)
+        self.k = k + steps
+        if self.n_total is not None and self.k >= self.n_total:
+            self.finish()
+            return
+        self._stamp_and_publish(now)
+
+    def _stamp_and_publish(self, wall_ns):
+        n = self.counters['samples']
+        self._pub_wall[n % LATENCY_BUFFER] = wall_ns
+        self._publish_sensors(self.k, self.get_clock().now().nanoseconds)
+
+    # --- diagnostics -----------------------------------------------------------
+    def diagnostic_values(self):
+        """Counters plus the valve switches, lockstep wait state and latency figures."""
+        self.counters['valve_switches'] = self.plant.valve_switches
+        out = super().diagnostic_values()
+        out['sim_time'] = f'{self.k * self.dt:.3f}'
+        if self.lockstep:
+            waited = time.monotonic() - self._last_progress
+            if self.published >= 0 and waited > 5.0:
+                self.counters.inc('stalled_waits')
+                self.get_logger().warning(
+                    f'lockstep: no valve_command for sample {self.k} for {waited:.0f} s',
+                    throttle_duration_sec=5.0)
+        elif self._n_lat:
+            lat = self._lat[:min(self._n_lat, LATENCY_BUFFER)]
+            p50, p99 = np.percentile(lat, [50, 99])
+            out.update(latency_p50_us=f'{p50 * 1e6:.0f}', latency_p99_us=f'{p99 * 1e6:.0f}',
+                       latency_max_us=f'{lat.max() * 1e6:.0f}', latency_n=self._n_lat)
+        return out
+
+    def close(self):
+        """Report the final counters once more."""
+        try:
+            self.publish_diagnostics()
+        except Exception:  # noqa: B902 - context may already be down
+            pass
 
 
 def main(argv=None):
-    """Parse the command line, then report that plant_sim is not implemented yet."""
-    parser = argparse.ArgumentParser(
-        prog='plant_sim',
-        description='plant_sim (placeholder: not implemented yet).')
-    parser.parse_known_args(argv)
-    print('plant_sim: not implemented yet', file=sys.stderr)
-    return 2
+    """Run the plant_sim node."""
+    return run_node(PlantSim, 'plant_sim', __doc__.strip().splitlines()[0], argv)
 
 
 if __name__ == '__main__':
+    import sys
     sys.exit(main())

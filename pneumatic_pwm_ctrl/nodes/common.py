@@ -1,0 +1,227 @@
+"""
+Shared pieces of the nodes: QoS, sample time, validation, diagnostics and main().
+
+Time: in lockstep every stamp is a sample time ``t_k = k T_s`` (ns on the wire);
+:class:`SampleTime` turns a stamp back into exactly the float ``k * T_s`` the
+offline runner uses, so laws see bit-identical times.  In realtime stamps are the
+node clock at publication and ``t`` is seconds since the first stamp seen.
+"""
+
+import argparse
+import math
+import sys
+
+NS_PER_S = 1_000_000_000
+
+
+def lockstep_qos():
+    """RELIABLE, KEEP_ALL, VOLATILE: nothing of a lockstep sample may be dropped."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def realtime_qos():
+    """RELIABLE, KEEP_LAST 10: the latest value matters, old ones may go."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def data_qos(clock_mode):
+    """QoS of the sample topics for a clock mode."""
+    return lockstep_qos() if clock_mode == 'lockstep' else realtime_qos()
+
+
+class SampleTime:
+    """Stamp (ns) <-> sample time for a sample period ``dt`` (s)."""
+
+    def __init__(self, dt, lockstep):
+        self.dt = dt
+        self.dt_ns = int(round(dt * NS_PER_S))
+        self.lockstep = lockstep
+        self.epoch = None
+
+    def index(self, t_ns):
+        """Return the sample index k of a lockstep stamp."""
+        return (t_ns + self.dt_ns // 2) // self.dt_ns
+
+    def seconds(self, t_ns):
+        """Return t for a stamp: k * dt in lockstep, s since the first stamp in realtime."""
+        if self.lockstep:
+            return self.index(t_ns) * self.dt
+        if self.epoch is None:
+            self.epoch = t_ns
+        return (t_ns - self.epoch) * 1e-9
+
+    def stamp_ns(self, k):
+        """Return the stamp (ns) of sample k."""
+        return k * self.dt_ns
+
+
+def stamp_to_ns(stamp):
+    """Return the integer ns of a builtin_interfaces/Time."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def set_stamp(stamp, t_ns):
+    """Write integer ns into a builtin_interfaces/Time in place."""
+    stamp.sec, stamp.nanosec = divmod(t_ns, NS_PER_S)
+
+
+def finite(*values):
+    """Tell whether every value is a finite float."""
+    for v in values:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+def check_duty(data):
+    """Return '' if ``data`` is a valid duty 9-vector, else the reason."""
+    if len(data) != 9:
+        return f'duty_cycle needs 9 values, got {len(data)}'
+    total = 0.0
+    for d in data:
+        if not math.isfinite(d):
+            return 'duty_cycle has a non-finite value'
+        if d < 0.0 or d > 1.0:
+            return f'duty_cycle value {d} is outside [0, 1]'
+        total += d
+    if abs(total - 1.0) > 1e-9:
+        return f'duty_cycle sums to {total!r}, not 1'
+    return ''
+
+
+def check_valves(data):
+    """Return '' if ``data`` is a valid, allowed U1..U4 command, else the reason."""
+    from ..core.modes import is_forbidden
+    if len(data) != 4:
+        return f'valve_command needs 4 values, got {len(data)}'
+    for u in data:
+        if u not in (0, 1):
+            return f'valve_command value {u} is not 0 or 1'
+    if is_forbidden(data):
+        return f'valve_command {list(data)} opens supply and exhaust of one chamber'
+    return ''
+
+
+class Counters(dict):
+    """Named integer counters reported in /diagnostics."""
+
+    def inc(self, key, n=1):
+        """Add n to counter key."""
+        self[key] = self.get(key, 0) + n
+
+
+class NodeBase:
+    """
+    Mixin for the package's nodes (call ``setup_common`` from __init__).
+
+    Gives ``self.counters``, ``reject(reason)`` (counted, logged at most once a
+    second) and a 1 Hz /diagnostics publisher on the steady clock.
+    """
+
+    def setup_common(self, hardware_id=''):
+        """Create the diagnostics publisher and its 1 Hz timer."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.clock import Clock, ClockType
+        from rclpy.task import Future
+        self.counters = Counters(samples=0, rejected=0)
+        self.stop_future = Future()
+        self.exit_code = 0
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._hardware_id = hardware_id
+        self._diag_timer = self.create_timer(1.0, self.publish_diagnostics,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._last_reason = ''
+
+    def finish(self, code=0):
+        """Stop spinning: main() then destroys the node and exits with ``code``."""
+        self.exit_code = code
+        if not self.stop_future.done():
+            self.publish_diagnostics()
+            self.stop_future.set_result(code)
+
+    def reject(self, reason):
+        """Count a rejected message and log the reason, rate-limited to 1 Hz."""
+        self.counters.inc('rejected')
+        self._last_reason = reason
+        self.get_logger().warning(f'rejected: {reason}', throttle_duration_sec=1.0)
+
+    def diagnostic_values(self):
+        """Return {key: value} for /diagnostics; nodes extend this."""
+        out = dict(self.counters)
+        if self._last_reason:
+            out['last_rejection'] = self._last_reason
+        return out
+
+    def diagnostic_level(self):
+        """Return (level, message): OK unless messages were rejected."""
+        if self.counters.get('rejected', 0):
+            return 1, 'rejected messages'
+        return 0, 'ok'
+
+    def publish_diagnostics(self):
+        """Publish one DiagnosticArray with this node's status."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        level, message = self.diagnostic_level()
+        st = DiagnosticStatus(level=bytes([level]), name=self.get_fully_qualified_name(),
+                              message=message, hardware_id=self._hardware_id)
+        st.values = [KeyValue(key=str(k), value=str(v))
+                     for k, v in self.diagnostic_values().items()]
+        arr.status = [st]
+        self._diag_pub.publish(arr)
+
+
+def parse_cli(prog, description, argv=None):
+    """Parse --help / unknown args (ROS args removed); return the remaining argv."""
+    from rclpy.utilities import remove_ros_args
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(
+        prog=prog, description=description,
+        epilog='ROS parameters: --ros-args -p NAME:=VALUE | --params-file FILE '
+               '(see docs/GRAPH.md).')
+    parser.parse_known_args(remove_ros_args(argv)[1:])
+    return argv
+
+
+def run_node(node_factory, prog, description, argv=None):
+    """ros2/demos-shaped main: init, build, EventsExecutor spin, clean shutdown."""
+    argv = parse_cli(prog, description, argv)
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    from ..core.params import ParameterError
+    from rclpy.task import Future
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        stop = getattr(node, 'stop_future', None)
+        if stop is None:
+            stop = Future()
+        # EventsExecutor.spin() (rclpy 7.1 wheels) never returns and holds the GIL;
+        # spinning with a timeout behaves: callbacks run, signals and stop_future end it.
+        while rclpy.ok() and not stop.done():
+            executor.spin_until_future_complete(stop, timeout_sec=0.5)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterError, ValueError) as exc:
+        print(f'{prog}: error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            closer = getattr(node, 'close', None)
+            if closer is not None:
+                closer()
+            code = getattr(node, 'exit_code', code) or code
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

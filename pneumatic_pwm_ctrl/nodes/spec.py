@@ -1,0 +1,275 @@
+"""
+The ROS graph as data: nodes, their parameters and topics (no rclpy import).
+
+One table serves three readers: the nodes declare their parameters from it
+(``nodes/params.py``), ``scripts/gen_graph_doc.py`` writes docs/GRAPH.md from it,
+and test/test_graph_introspection.py checks the running graph against it.
+Parameter groups come from the core ParamSet classes (names ``<group>.<field>``,
+units, ranges, descriptions and sources from the field metadata).
+"""
+
+from collections import namedtuple
+
+from ..core.params import (EstimatorParams, ForceParams, MBCParams, ModelParams,
+                           OperatorParams, PlantParams, PwmParams, SCParams)
+
+#: A node-level parameter: name, default, description (units in it), read_only,
+#: range (lo, hi) or None, allowed string values or None.
+Param = namedtuple('Param', 'name default desc read_only range choices')
+Param.__new__.__defaults__ = (False, None, None)
+
+#: A topic endpoint: relative or absolute name, message type, direction
+#: ('pub' | 'sub'), rate and when it exists.
+Topic = namedtuple('Topic', 'name type direction rate when')
+Topic.__new__.__defaults__ = ('always',)
+
+CLOCK_MODES = ('lockstep', 'realtime')
+LAWS = ('MBC3', 'MBC5', 'MBC7', 'SC3', 'SC7')
+
+#: Fields that are unsafe to change on a running node, beyond the fields marked
+#: read_only in core.params: geometry, initial state, integration, filter designs.
+LIVE_UNSAFE = {
+    'plant': {'stroke', 'area_p', 'area_n', 'dead_volume_p', 'dead_volume_n',
+              'initial_position', 'initial_pressure_p', 'initial_pressure_n',
+              'integration_step', 'mass', 'load_mass'},
+    'model': set(),
+    'mbc': set(),
+    'sc': {'integral'},
+    'force': {'filter_cutoff'},
+    'estimator': {'velocity_cutoff', 'acceleration_source', 'acceleration_cutoff'},
+    'pwm': {'sample_period', 'period_slots'},
+    'operator': {'repeats', 'push_duration'},
+}
+
+GROUP_CLASSES = {
+    'plant': PlantParams, 'model': ModelParams, 'mbc': MBCParams, 'sc': SCParams,
+    'force': ForceParams, 'estimator': EstimatorParams, 'pwm': PwmParams,
+    'operator': OperatorParams,
+}
+
+COMMON = [
+    Param('clock_mode', 'lockstep', "time base: 'lockstep' (sample by sample on /clock, "
+          "use_sim_time) or 'realtime' (wall clock, never waits)", True, None, CLOCK_MODES),
+    Param('scenario', '', "named scenario (E1..E7) or scenario YAML whose values become "
+          "this node's parameter defaults; '' = the core defaults", True),
+]
+
+JS = 'sensor_msgs/msg/JointState'
+FP = 'sensor_msgs/msg/FluidPressure'
+WS = 'geometry_msgs/msg/WrenchStamped'
+F64 = 'std_msgs/msg/Float64MultiArray'
+U8 = 'std_msgs/msg/UInt8MultiArray'
+JT = 'trajectory_msgs/msg/JointTrajectory'
+DIAG = 'diagnostic_msgs/msg/DiagnosticArray'
+CLOCK = 'rosgraph_msgs/msg/Clock'
+PEV = 'rcl_interfaces/msg/ParameterEvent'
+SAMPLE = 'every sample (500 Hz)'
+DIAG_TOPIC = Topic('/diagnostics', DIAG, 'pub', '1 Hz')
+
+NODES = {
+    'plant_sim': {
+        'summary': 'one simulated actuator (core.plant.PneumaticPlant); in lockstep the '
+                   'clock owner publishes /clock and advances it when every plant stepped',
+        'groups': ['plant', 'pwm'],
+        'params': [
+            Param('clock_owner', False, 'lockstep: this plant publishes /clock (exactly one '
+                  'per run)', True),
+            Param('seed', 0, 'sensor-noise seed (the pair: master N, slave N + 1)', True,
+                  (0, 2 ** 31 - 1)),
+            Param('duration', 0.0, 'stop after this long (s; simulated in lockstep, wall in '
+                  'realtime); 0 = the scenario duration if a scenario is set, else run '
+                  'until stopped', True, (0.0, 1e6)),
+            Param('plant_group', 'plant', "scenario group that gives the plant defaults: "
+                  "'plant', 'master_plant' or 'slave_plant'", True, None,
+                  ('plant', 'master_plant', 'slave_plant')),
+            Param('wait_for_external_force', False, 'lockstep: wait for external_force of '
+                  'sample k before stepping (the master with operator_sim)', True),
+            Param('lockstep_peers', '', 'clock owner: comma-separated namespaces of the '
+                  'other plants whose lockstep_ready it waits for', True),
+            Param('wait_for_nodes', '', 'clock owner: comma-separated node names '
+                  '(/ns/name) that must be up before sample 0', True),
+            Param('startup_delay', 1.0, 'clock owner: settle time after the graph is up '
+                  'before sample 0 (s)', True, (0.0, 60.0)),
+        ],
+        'topics': [
+            Topic('joint_states', JS, 'pub', SAMPLE),
+            Topic('pressure_p', FP, 'pub', SAMPLE),
+            Topic('pressure_n', FP, 'pub', SAMPLE),
+            Topic('load_cell', WS, 'pub', SAMPLE),
+            Topic('valve_command', U8, 'sub', SAMPLE),
+            Topic('external_force', WS, 'sub', SAMPLE),
+            Topic('/clock', CLOCK, 'pub', SAMPLE, 'lockstep, clock owner'),
+            Topic('/clock', CLOCK, 'sub', SAMPLE, 'lockstep, follower'),
+            Topic('lockstep_ready', CLOCK, 'pub', SAMPLE, 'lockstep, follower'),
+            Topic('<peer>/lockstep_ready', CLOCK, 'sub', SAMPLE,
+                  'lockstep, clock owner with lockstep_peers'),
+            DIAG_TOPIC,
+        ],
+    },
+    'position_controller': {
+        'summary': 'position law MBC3/5/7 (sliding mode, PWM duty) or SC3/SC7 (one mode '
+                   'per sample)',
+        'groups': ['mbc', 'sc', 'model', 'estimator', 'pwm'],
+        'params': [
+            Param('law', 'MBC7', 'position law', True, None, LAWS),
+            Param('publish_state', True, 'publish controller_state (law internals)', False),
+        ],
+        'topics': [
+            Topic('joint_states', JS, 'sub', SAMPLE),
+            Topic('pressure_p', FP, 'sub', SAMPLE),
+            Topic('pressure_n', FP, 'sub', SAMPLE),
+            Topic('load_cell', WS, 'sub', SAMPLE),
+            Topic('reference', JT, 'sub', SAMPLE),
+            Topic('duty_cycle', F64, 'pub', SAMPLE),
+            Topic('controller_state', F64, 'pub', SAMPLE, 'publish_state'),
+            DIAG_TOPIC,
+        ],
+    },
+    'force_controller': {
+        'summary': 'master force switching law, 3 or 7 modes (one mode per sample)',
+        'groups': ['force', 'model', 'pwm'],
+        'params': [
+            Param('modes', 7, 'mode count: 3 or 7', True, (3, 7)),
+            Param('publish_state', True, 'publish controller_state (law internals)', False),
+        ],
+        'topics': [
+            Topic('joint_states', JS, 'sub', SAMPLE),
+            Topic('pressure_p', FP, 'sub', SAMPLE),
+            Topic('pressure_n', FP, 'sub', SAMPLE),
+            Topic('load_cell', WS, 'sub', SAMPLE),
+            Topic('force_reference', WS, 'sub', SAMPLE),
+            Topic('duty_cycle', F64, 'pub', SAMPLE),
+            Topic('controller_state', F64, 'pub', SAMPLE, 'publish_state'),
+            DIAG_TOPIC,
+        ],
+    },
+    'pwm_scheduler': {
+        'summary': 'duty-cycle vector -> valve states per slot (core.pwm.PwmScheduler)',
+        'groups': ['pwm'],
+        'params': [
+            Param('mode_per_sample', False, 'one-slot periods: apply the commanded mode now '
+                  '(SC laws and the force controller)', True),
+        ],
+        'topics': [
+            Topic('duty_cycle', F64, 'sub', SAMPLE),
+            Topic('valve_command', U8, 'pub', SAMPLE),
+            DIAG_TOPIC,
+        ],
+    },
+    'reference_generator': {
+        'summary': 'position reference y_d and derivatives for each joint_states sample',
+        'groups': ['pwm'],
+        'params': [
+            Param('reference.kind', 'steps', 'steps | sine | sawtooth | file', False, None,
+                  ('steps', 'sine', 'sawtooth', 'file')),
+            Param('reference.levels', [0.02, -0.02], 'steps: levels (m), cycled', False),
+            Param('reference.hold', 2.0, 'steps: hold time per level (s)', False,
+                  (1e-3, 1e6)),
+            Param('reference.amplitude', 0.02, 'sine: amplitude (m)', False, (0.0, 1.0)),
+            Param('reference.frequency', 1.0, 'sine: frequency (Hz)', False, (0.0, 100.0)),
+            Param('reference.offset', 0.0, 'sine: offset (m)', False, (-1.0, 1.0)),
+            Param('reference.low', -0.035, 'sawtooth: low end (m)', False, (-1.0, 1.0)),
+            Param('reference.high', 0.035, 'sawtooth: high end (m)', False, (-1.0, 1.0)),
+            Param('reference.period', 4.0, 'sawtooth: period (s)', False, (1e-3, 1e6)),
+            Param('reference.path', '', "file: CSV of 't,y' rows (s, m)", False),
+        ],
+        'topics': [
+            Topic('joint_states', JS, 'sub', SAMPLE),
+            Topic('reference', JT, 'pub', SAMPLE),
+            DIAG_TOPIC,
+        ],
+    },
+    'teleop_coordinator': {
+        'summary': 'master position -> slave reference, slave contact force -> master '
+                   'force reference (core.teleop.Coordinator)',
+        'groups': ['pwm'],
+        'params': [
+            Param('derivative_cutoff', 20.0, 'Butterworth cutoff before differentiating the '
+                  'master position (Hz)', True, (0.5, 240.0)),
+        ],
+        'topics': [
+            Topic('master/joint_states', JS, 'sub', SAMPLE),
+            Topic('slave/load_cell', WS, 'sub', SAMPLE),
+            Topic('slave/reference', JT, 'pub', SAMPLE),
+            Topic('master/force_reference', WS, 'pub', SAMPLE),
+            DIAG_TOPIC,
+        ],
+    },
+    'operator_sim': {
+        'summary': 'simulated hand on the master: HandImpedance toward OperatorIntent',
+        'groups': ['operator', 'pwm'],
+        'params': [
+            Param('duration', 20.0, 'run length the intent pattern spans (s)', True,
+                  (1e-3, 1e6)),
+        ],
+        'topics': [
+            Topic('joint_states', JS, 'sub', SAMPLE),
+            Topic('external_force', WS, 'pub', SAMPLE),
+            DIAG_TOPIC,
+        ],
+    },
+    'valve_driver': {
+        'summary': 'four real valves on Linux GPIO (gpiod v2), watchdog and interlock',
+        'groups': [],
+        'params': [
+            Param('chip', '/dev/gpiochip0', 'GPIO character device', True),
+            Param('lines', [0, 1, 2, 3], 'GPIO line offsets of U1, U2, U3, U4', True),
+            Param('active_low', False, 'valve lines are active-low', True),
+            Param('watchdog_timeout', 0.05, 'close every valve (M1) when no valve_command '
+                  'came for this long (s)', False, (1e-3, 10.0)),
+            Param('consumer', 'pneumatic_valve_driver', 'GPIO consumer label', True),
+        ],
+        'topics': [
+            Topic('valve_command', U8, 'sub', SAMPLE),
+            DIAG_TOPIC,
+        ],
+    },
+    'bag_recorder': {
+        'summary': 'records every topic of the run (raw CDR) into a rosbag2 MCAP bag, '
+                   'with the parameters of every node',
+        'groups': ['pwm'],
+        'params': [
+            Param('bag_path', '', 'bag directory to create (must not exist)', True),
+            Param('namespaces', '/actuator', 'comma-separated actuator namespaces to '
+                  'record', True),
+            Param('idle_exit', 0.0, 'close the bag and exit when no sample topic delivered '
+                  'for this long after the first (s); 0 = run until stopped', True,
+                  (0.0, 3600.0)),
+        ],
+        'topics': [
+            Topic('<ns>/<every actuator topic>', '(as published)', 'sub', SAMPLE),
+            Topic('/clock', CLOCK, 'sub', SAMPLE),
+            Topic('/diagnostics', DIAG, 'sub', '1 Hz per node'),
+            Topic('/parameter_events', PEV, 'sub', 'on change'),
+        ],
+    },
+}
+
+#: Parameters every rclpy node has besides the declared ones (`ros2 param list`).
+BUILTIN_PARAMS = ('use_sim_time', 'start_type_description_service')
+
+#: Topics recorded per actuator namespace (relative names) and their types.
+ACTUATOR_TOPICS = {
+    'joint_states': JS, 'pressure_p': FP, 'pressure_n': FP, 'load_cell': WS,
+    'external_force': WS, 'reference': JT, 'force_reference': WS, 'duty_cycle': F64,
+    'valve_command': U8, 'controller_state': F64, 'lockstep_ready': CLOCK,
+}
+#: Topics without a header: the recorder stamps the n-th message with sample n in lockstep.
+UNSTAMPED = ('duty_cycle', 'valve_command', 'controller_state')
+
+
+def group_params(group):
+    """Yield (name, default, unit, lo, hi, desc, source, read_only) for a group's fields."""
+    cls = GROUP_CLASSES[group]
+    unsafe = LIVE_UNSAFE.get(group, set())
+    for name, default, unit, lo, hi, desc, source, ro in cls.describe():
+        yield (f'{group}.{name}', default, unit, lo, hi, desc, source, ro or name in unsafe)
+
+
+def node_param_names(node):
+    """Return the sorted parameter names `ros2 param list` shows for a node."""
+    spec = NODES[node]
+    names = [p.name for p in COMMON + spec['params']]
+    for g in spec['groups']:
+        names.extend(n for n, *_ in group_params(g))
+    return sorted(set(names) | set(BUILTIN_PARAMS))

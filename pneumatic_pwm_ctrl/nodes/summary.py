@@ -1,0 +1,104 @@
+"""
+Metrics of a recorded graph run: ``python -m pneumatic_pwm_ctrl.nodes.summary BAG``.
+
+Reads the bag with pneumatic_pwm_ctrl.bag.reader and computes the offline
+runner's numbers (core.metrics / core.experiment.teleop_metrics) from the
+measured signals: for a position loop (/actuator) RMS error, TNSS, switches and
+overshoot; for the teleoperation pair (/master, /slave) position RMS, force RMS
+in contact, switches master / slave / total and TNSS.  No rclpy needed.
+"""
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from ..bag import reader
+from ..core.experiment import teleop_metrics
+from ..core.metrics import position_metrics
+from ..core.params import PlantParams
+
+
+def _actuator(bag, ns):
+    """Return per-sample arrays of one actuator, cut to the common length."""
+    _, y = reader.joint_position(bag, ns)
+    _, v = reader.joint_velocity(bag, ns)
+    _, pr = reader.pressures(bag, ns)
+    _, f = reader.load_cell(bag, ns)
+    _, valves = reader.valve_states(bag, ns)
+    _, duty = reader.duty_cycles(bag, ns)
+    n = min(len(y), len(valves), len(duty), len(f), len(pr))
+    return n, {'y': y[:n], 'y_true': y[:n], 'v_true': v[:n], 'force': f[:n],
+               'p_p': pr[:n, 0], 'p_n': pr[:n, 1], 'valves': valves[:n], 'duty': duty[:n]}
+
+
+def _plant_param(bag, ns, name, default):
+    for node, values in bag.parameters.items():
+        if node.startswith(ns + '/') and node.endswith('plant_sim') and name in values:
+            return values[name]
+    return default
+
+
+def summarize(path):
+    """Return a metrics dict for the bag at ``path``."""
+    bag = reader.read_bag(path)
+    dt = 0.002
+    for values in bag.parameters.values():
+        if 'pwm.sample_period' in values:
+            dt = values['pwm.sample_period']
+            break
+    out = {'bag': str(path), 'truncated': bag.truncated}
+    if '/master/joint_states' in bag.topics and '/slave/joint_states' in bag.topics:
+        nm, m = _actuator(bag, '/master')
+        ns_, s = _actuator(bag, '/slave')
+        n = min(nm, ns_)
+        m = {k: v[:n] for k, v in m.items()}
+        s = {k: v[:n] for k, v in s.items()}
+        wall = PlantParams(wall_position=float(_plant_param(bag, '/slave', 'plant.wall_position',
+                                                            PlantParams().wall_position)))
+        t = np.arange(n) * dt
+        out.update(kind='teleop', samples=n, simulated_s=n * dt)
+        out.update(teleop_metrics(t, m, s, wall))
+        return out
+    ns = '/actuator'
+    n, a = _actuator(bag, ns)
+    _, ref = reader.reference(bag, ns)
+    n = min(n, len(ref))
+    t = np.arange(n) * dt
+    ry = ref[:n, 0]
+    amp = float(np.ptp(ry)) if n else 0.0
+    out.update(kind='position', samples=n, simulated_s=n * dt)
+    out.update(position_metrics(t, a['y'][:n], ry, a['valves'][:n], amp) if n > 1 else {})
+    return out
+
+
+def main(argv=None):
+    """Print the metrics of a bag (text, or one JSON object with --json)."""
+    p = argparse.ArgumentParser(prog='pneumatic_pwm_ctrl.nodes.summary',
+                                description=__doc__.strip().splitlines()[0])
+    p.add_argument('bag', help='bag directory')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    args = p.parse_args(argv)
+    try:
+        out = summarize(args.bag)
+    except reader.BagError as exc:
+        print(f'summary: error: {exc}', file=sys.stderr)
+        return 2
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+             for k, v in out.items()}
+    if args.json:
+        print(json.dumps(clean))
+        return 0
+    print(f'run metrics ({out.get("kind")}, {out.get("samples")} samples, '
+          f'{out.get("simulated_s", 0):.2f} s) from {args.bag}')
+    for k, v in clean.items():
+        if k in ('bag', 'kind', 'samples', 'simulated_s'):
+            continue
+        print(f'  {k:22s} {v:.4g}' if isinstance(v, float) else f'  {k:22s} {v}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
