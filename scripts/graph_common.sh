@@ -86,13 +86,32 @@ graph_summary() {
     fi
 }
 
-# graph_run OWNER_PIDS...: wait for the plants (they stop after the duration), then
-# for the recorder to close its bag, then stop the rest.
+# graph_finish RECORDER_PID PLANT_PID...: wait for the plants (they stop after the
+# duration; any other node exiting first aborts the run), then for the recorder to
+# close its bag (idle_exit), then stop the rest.
 graph_finish() {
     local recorder_pid="$1"
     shift
-    local pid
-    for pid in "$@"; do
+    local plants=("$@") pid i alive
+    while :; do
+        alive=0
+        for pid in "${plants[@]}"; do
+            kill -0 "$pid" 2>/dev/null && alive=1
+        done
+        [ "$alive" = 0 ] && break
+        for i in "${!graph_pids[@]}"; do
+            pid="${graph_pids[$i]}"
+            case " ${plants[*]} " in *" $pid "*) continue ;; esac
+            if ! kill -0 "$pid" 2>/dev/null; then
+                echo "[graph] ${graph_names[$i]} exited early: see $logdir/${graph_names[$i]}.log" >&2
+                tail -n 5 "$logdir/${graph_names[$i]}.log" >&2 || true
+                graph_stop
+                return 1
+            fi
+        done
+        sleep 0.2
+    done
+    for pid in "${plants[@]}"; do
         wait "$pid" || echo "[graph] a plant exited with status $? (see $logdir)" >&2
     done
     if ! graph_wait_pid "$recorder_pid" 60; then

@@ -86,6 +86,6 @@ graph_start plant_sim plant_sim "$ns" "${common[@]}" -p clock_owner:=true -p "se
     -p "wait_for_nodes:=/bag_recorder,$ns/reference_generator,$ns/position_controller,$ns/pwm_scheduler"
 plant_pid="${graph_pids[-1]}"
 
-graph_finish "$recorder_pid" "$plant_pid"
+graph_finish "$recorder_pid" "$plant_pid" || { trap - INT TERM; exit 1; }
 trap - INT TERM
 graph_summary

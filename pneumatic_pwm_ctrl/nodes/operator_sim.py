@@ -1,18 +1,68 @@
-"""Placeholder for the operator_sim executable; its developer will replace this module."""
+"""
+operator_sim: the simulated hand on the master (core.teleop.HandImpedance).
 
-import argparse
-import sys
+On each master joint_states (t_k) it computes the hand force from the measured
+position and the velocity field, F_h = k_h (x_i - y_m) + b_h (x_i' - y_m'), toward
+the OperatorIntent of a run of ``duration`` seconds, and publishes it on
+external_force stamped t_k: the master plant applies it during [t_k, t_{k+1}].
+operator.stiffness / damping / amplitude / frequency change live.
+"""
+
+from rclpy.node import Node
+
+from .common import data_qos, finite, NodeBase, run_node, SampleTime, stamp_to_ns
+from .params import NodeParams
+from ..core.teleop import HandImpedance, OperatorIntent
+
+
+def _operator_overrides(scenario):
+    return {'duration': float(scenario.duration)} if scenario is not None else {}
+
+
+class OperatorSim(Node, NodeBase):
+    """The operator_sim node."""
+
+    def __init__(self):
+        super().__init__('operator_sim')
+        self.setup_common(hardware_id='simulated operator')
+        from geometry_msgs.msg import WrenchStamped
+        from sensor_msgs.msg import JointState
+        self.p = NodeParams(self, 'operator_sim', overrides=_operator_overrides)
+        self.p.on_change = self._on_params
+        mode = self.p['clock_mode']
+        self.clock = SampleTime(self.p.groups['pwm'].sample_period, mode == 'lockstep')
+        op = self.p.groups['operator']
+        self.hand = HandImpedance(op, OperatorIntent(op, self.p['duration']))
+        qos = data_qos(mode)
+        self.pub = self.create_publisher(WrenchStamped, 'external_force', qos)
+        self.msg = WrenchStamped()
+        self.create_subscription(JointState, 'joint_states', self._on_js, qos)
+
+    def _on_params(self, group, new):
+        if group == 'operator':
+            self.hand.p = new
+            self.hand.intent.p = new
+
+    def _on_js(self, msg):
+        if len(msg.position) != 1 or len(msg.velocity) != 1:
+            self.reject('joint_states needs one position and one velocity')
+            return
+        y, v = msg.position[0], msg.velocity[0]
+        if not finite(y, v):
+            self.reject('joint_states has a non-finite value')
+            return
+        t = self.clock.seconds(stamp_to_ns(msg.header.stamp))
+        self.msg.header.stamp = msg.header.stamp
+        self.msg.wrench.force.x = self.hand.force(t, y, v)
+        self.pub.publish(self.msg)
+        self.counters['samples'] += 1
 
 
 def main(argv=None):
-    """Parse the command line, then report that operator_sim is not implemented yet."""
-    parser = argparse.ArgumentParser(
-        prog='operator_sim',
-        description='operator_sim (placeholder: not implemented yet).')
-    parser.parse_known_args(argv)
-    print('operator_sim: not implemented yet', file=sys.stderr)
-    return 2
+    """Run the operator_sim node."""
+    return run_node(OperatorSim, 'operator_sim', __doc__.strip().splitlines()[0], argv)
 
 
 if __name__ == '__main__':
+    import sys
     sys.exit(main())

@@ -75,6 +75,10 @@ class PlantSim(Node, NodeBase):
             duration = self.p.scenario.duration
         self.n_total = int(round(duration / self.dt)) if duration > 0 else None
         self.wait_ext = self.lockstep and self.p['wait_for_external_force']
+        self.disturbance = None
+        if self.p.scenario is not None:
+            from ..core.scenarios import make_disturbance
+            self.disturbance = make_disturbance(self.p.scenario.disturbance)
 
         qos = data_qos(mode)
         self.pub_js = self.create_publisher(JointState, 'joint_states', qos)
@@ -203,6 +207,8 @@ class PlantSim(Node, NodeBase):
                 f = self.f_ext
             valves = self.valves.popleft()
             k = self.k
+            if self.disturbance is not None:
+                f = self.disturbance(k * self.dt) + f
             self.plant.command(k * self.dt, valves)
             self.plant.advance((k + 1) * self.dt, f)
             self.k = k + 1
@@ -291,8 +297,11 @@ class PlantSim(Node, NodeBase):
             self.counters['missed_samples'] += 1
         self._fresh = False
         k = self.k
+        f = self.f_ext
+        if self.disturbance is not None:
+            f = self.disturbance(k * self.dt) + f
         self.plant.command(k * self.dt, self.latest_valves)
-        self.plant.advance((k + steps) * self.dt, self.f_ext)
+        self.plant.advance((k + steps) * self.dt, f)
         self.k = k + steps
         if self.n_total is not None and self.k >= self.n_total:
             self.finish()

@@ -1,5 +1,5 @@
 """
-position_controller: the MBC3/5/7 or SC3/SC7 position law as a ROS node.
+position_controller: the MBC3/5/7/9 or SC3/SC7 position law as a ROS node.
 
 Inputs: joint_states, pressure_p, pressure_n, load_cell and reference (all stamped
 t_k); output: duty_cycle (d_1..d_9) and controller_state [u, s, f, b6, b7, profile].
@@ -45,7 +45,7 @@ class PositionController(Node, NodeBase):
         self.dt = g['pwm'].sample_period
         self.clock = SampleTime(self.dt, mode == 'lockstep')
         self.law = make_position_controller(self.law_name, 1.0 / self.dt, g['mbc'], g['sc'],
-                                            g['model'], g['estimator'])
+                                            g['model'], g['estimator'], g['stiffness'])
         qos = data_qos(mode)
         self.pub_duty = self.create_publisher(Float64MultiArray, 'duty_cycle', qos)
         self.pub_state = self.create_publisher(Float64MultiArray, 'controller_state', qos)

@@ -12,7 +12,7 @@ from .common import check_duty, data_qos, NodeBase, run_node
 from .params import NodeParams
 from .position_controller import multiarray
 from ..core.modes import is_forbidden
-from ..core.pwm import PwmScheduler
+from ..core.pwm import make_scheduler
 
 VALVE_LABEL = 'valve:U1,U2,U3,U4'
 
@@ -26,8 +26,8 @@ class PwmSchedulerNode(Node, NodeBase):
         from std_msgs.msg import Float64MultiArray, UInt8MultiArray
         self.p = NodeParams(self, 'pwm_scheduler')
         mode = self.p['clock_mode']
-        slots = 1 if self.p['mode_per_sample'] else self.p.groups['pwm'].period_slots
-        self.sched = PwmScheduler(slots)
+        pwm = self.p.groups['pwm']
+        self.sched = make_scheduler(pwm, 1 if self.p['mode_per_sample'] else None)
         self.dt = self.p.groups['pwm'].sample_period
         qos = data_qos(mode)
         self.pub = self.create_publisher(UInt8MultiArray, 'valve_command', qos)

@@ -11,7 +11,7 @@ units, ranges, descriptions and sources from the field metadata).
 from collections import namedtuple
 
 from ..core.params import (EstimatorParams, ForceParams, MBCParams, ModelParams,
-                           OperatorParams, PlantParams, PwmParams, SCParams)
+                           OperatorParams, PlantParams, PwmParams, SCParams, StiffnessParams)
 
 #: A node-level parameter: name, default, description (units in it), read_only,
 #: range (lo, hi) or None, allowed string values or None.
@@ -24,7 +24,7 @@ Topic = namedtuple('Topic', 'name type direction rate when')
 Topic.__new__.__defaults__ = ('always',)
 
 CLOCK_MODES = ('lockstep', 'realtime')
-LAWS = ('MBC3', 'MBC5', 'MBC7', 'SC3', 'SC7')
+LAWS = ('MBC3', 'MBC5', 'MBC7', 'MBC9', 'SC3', 'SC7')
 
 #: Fields that are unsafe to change on a running node, beyond the fields marked
 #: read_only in core.params: geometry, initial state, integration, filter designs.
@@ -35,16 +35,18 @@ LIVE_UNSAFE = {
     'model': set(),
     'mbc': set(),
     'sc': {'integral'},
-    'force': {'filter_cutoff'},
+    'force': {'filter_cutoff', 'force_source'},
     'estimator': {'velocity_cutoff', 'acceleration_source', 'acceleration_cutoff'},
-    'pwm': {'sample_period', 'period_slots'},
+    'pwm': {'sample_period', 'period_slots', 'carry_error', 'delay_compensation',
+            'valve_opening_delay', 'valve_closing_delay'},
+    'stiffness': set(),
     'operator': {'repeats', 'push_duration'},
 }
 
 GROUP_CLASSES = {
     'plant': PlantParams, 'model': ModelParams, 'mbc': MBCParams, 'sc': SCParams,
     'force': ForceParams, 'estimator': EstimatorParams, 'pwm': PwmParams,
-    'operator': OperatorParams,
+    'operator': OperatorParams, 'stiffness': StiffnessParams,
 }
 
 COMMON = [
@@ -107,9 +109,9 @@ NODES = {
         ],
     },
     'position_controller': {
-        'summary': 'position law MBC3/5/7 (sliding mode, PWM duty) or SC3/SC7 (one mode '
-                   'per sample)',
-        'groups': ['mbc', 'sc', 'model', 'estimator', 'pwm'],
+        'summary': 'position law MBC3/5/7/9 (sliding mode, PWM duty) or SC3/SC7 (one '
+                   'mode per sample)',
+        'groups': ['mbc', 'sc', 'stiffness', 'model', 'estimator', 'pwm'],
         'params': [
             Param('law', 'MBC7', 'position law', True, None, LAWS),
             Param('publish_state', True, 'publish controller_state (law internals)', False),

@@ -1,18 +1,75 @@
-"""Placeholder for the teleop_coordinator executable; its developer will replace this module."""
+"""
+teleop_coordinator: the force-position coupling of the pair (core.teleop.Coordinator).
 
-import argparse
-import sys
+On each master/joint_states (t_k) it publishes slave/reference (the master's
+measured position with filtered derivatives); on each slave/load_cell (t_k) it
+publishes master/force_reference = the force the environment exerts on the slave.
+Runs in the root namespace; its topics name the master and slave namespaces.
+"""
+
+from rclpy.node import Node
+
+from .common import data_qos, finite, NodeBase, run_node, SampleTime, stamp_to_ns
+from .params import NodeParams
+from ..core.teleop import Coordinator
+
+
+class TeleopCoordinator(Node, NodeBase):
+    """The teleop_coordinator node."""
+
+    def __init__(self):
+        super().__init__('teleop_coordinator')
+        self.setup_common()
+        from geometry_msgs.msg import WrenchStamped
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+        self.p = NodeParams(self, 'teleop_coordinator')
+        mode = self.p['clock_mode']
+        dt = self.p.groups['pwm'].sample_period
+        self.clock = SampleTime(dt, mode == 'lockstep')
+        self.coord = Coordinator(1.0 / dt, self.p['derivative_cutoff'])
+        qos = data_qos(mode)
+        self.pub_ref = self.create_publisher(JointTrajectory, 'slave/reference', qos)
+        self.pub_force = self.create_publisher(WrenchStamped, 'master/force_reference', qos)
+        self.m_ref = JointTrajectory(joint_names=['piston'])
+        self.m_ref.points = [JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
+                                                  accelerations=[0.0], effort=[0.0])]
+        self.point = self.m_ref.points[0]
+        self.m_force = WrenchStamped()
+        self.create_subscription(JointState, 'master/joint_states', self._on_master, qos)
+        self.create_subscription(WrenchStamped, 'slave/load_cell', self._on_slave, qos)
+        self.counters.update(references=0, force_references=0)
+
+    def _on_master(self, msg):
+        if len(msg.position) != 1 or not finite(msg.position[0]):
+            self.reject('master joint_states needs one finite position')
+            return
+        t = self.clock.seconds(stamp_to_ns(msg.header.stamp))
+        r = self.coord.slave_reference(t, msg.position[0])
+        self.m_ref.header.stamp = msg.header.stamp
+        pt = self.point
+        pt.positions[0], pt.velocities[0], pt.accelerations[0], pt.effort[0] = r
+        self.pub_ref.publish(self.m_ref)
+        self.counters['references'] += 1
+        self.counters['samples'] += 1
+
+    def _on_slave(self, msg):
+        f = msg.wrench.force.x
+        if not finite(f):
+            self.reject('slave load_cell is not finite')
+            return
+        self.m_force.header.stamp = msg.header.stamp
+        self.m_force.wrench.force.x = self.coord.master_force_reference(f)
+        self.pub_force.publish(self.m_force)
+        self.counters['force_references'] += 1
 
 
 def main(argv=None):
-    """Parse the command line, then report that teleop_coordinator is not implemented yet."""
-    parser = argparse.ArgumentParser(
-        prog='teleop_coordinator',
-        description='teleop_coordinator (placeholder: not implemented yet).')
-    parser.parse_known_args(argv)
-    print('teleop_coordinator: not implemented yet', file=sys.stderr)
-    return 2
+    """Run the teleop_coordinator node."""
+    return run_node(TeleopCoordinator, 'teleop_coordinator',
+                    __doc__.strip().splitlines()[0], argv)
 
 
 if __name__ == '__main__':
+    import sys
     sys.exit(main())
