@@ -1,0 +1,258 @@
+"""
+Figures in the paper's style (matplotlib, Agg backend).
+
+* :func:`position_figure` - Fig. 5: one column per run; rows: reference and position,
+  tracking error, switching of valves 1 and 2 (+1 chamber P to supply, -1 to exhaust,
+  U1 - U2), duty cycles, and the active mode.
+* :func:`teleop_figure` - Fig. 15: one column per pair run; rows: master and slave
+  positions with the wall, hand and environment forces, valve 1/2 switching of master
+  and slave, and the active modes.
+* :func:`sweep_figure` - Figs. 10-12: RMS error and TNSS against frequency.
+
+Positions are drawn in the paper's frame (0 to 100 mm, y + 50 mm).
+"""
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..core.modes import MODE_VALVES  # noqa: E402
+
+PAPER_OFFSET_MM = 50.0
+MODE_COLOURS = {1: '#bbbbbb', 2: '#1f77b4', 3: '#ff7f0e', 4: '#2ca02c', 5: '#d62728',
+                6: '#9467bd', 7: '#8c564b', 8: '#e377c2', 9: '#17becf'}
+_BY_VALVES = {v: i + 1 for i, v in enumerate(MODE_VALVES)}
+
+
+def active_modes(valves):
+    """Return the mode number 1..9 of each row of an (N, 4) valve array (0 if none)."""
+    v = np.asarray(valves, dtype=int)
+    return np.array([_BY_VALVES.get(tuple(row), 0) for row in v], dtype=int)
+
+
+def chamber_p_switching(valves):
+    """Return U1 - U2: +1 when chamber P is on supply, -1 on exhaust (Fig. 5)."""
+    v = np.asarray(valves, dtype=int)
+    return v[:, 0] - v[:, 1]
+
+
+def _window(act, t_range):
+    if t_range is None:
+        return np.ones(act.n, dtype=bool)
+    return (act.t >= t_range[0]) & (act.t <= t_range[1])
+
+
+def _duty_panel(ax, t, duty):
+    """Plot the duty cycles of the modes that are used, as lines."""
+    if duty is None:
+        ax.text(0.5, 0.5, 'no duty_cycle topic', transform=ax.transAxes, ha='center')
+        return
+    used = [i for i in range(9) if np.nanmax(np.abs(duty[:, i])) > 1e-9]
+    for i in used:
+        ax.plot(t, duty[:, i], lw=0.8, color=MODE_COLOURS[i + 1], label=f'd{i + 1}',
+                drawstyle='steps-post')
+    ax.set_ylim(-0.05, 1.05)
+    if used:
+        ax.legend(loc='upper right', fontsize=6, ncol=min(len(used), 7), frameon=False)
+
+
+def _mode_panel(ax, t, modes):
+    ax.step(t, modes, where='post', lw=0.6, color='k')
+    for m in sorted(set(modes.tolist()) - {0}):
+        sel = modes == m
+        ax.plot(t[sel], modes[sel], '.', ms=1.5, color=MODE_COLOURS[m])
+    ax.set_yticks(range(1, 8))
+    ax.set_ylim(0.5, 7.5)
+
+
+def _title(view):
+    bits = [view.controller or '?', view.scenario or '']
+    title = ' '.join(b for b in bits if b)
+    if view.truncated:
+        title += ' (bag cut short)'
+    return title
+
+
+def position_figure(views, path, t_range=None, titles=None, suptitle=None):
+    """Write a Fig. 5 style figure of position RunViews (one column each) to ``path``."""
+    n = len(views)
+    fig, axes = plt.subplots(5, n, figsize=(3.6 * n + 0.6, 9.0), sharex='col',
+                             squeeze=False, gridspec_kw={'height_ratios': [3, 2, 1.3, 1.5, 1.5]})
+    for j, view in enumerate(views):
+        act = view.main
+        w = _window(act, t_range)
+        t = act.t[w]
+        y = act.position(true=True)[w] * 1e3 + PAPER_OFFSET_MM
+        col = axes[:, j]
+        if act.ref is not None:
+            yd = act.ref[w, 0] * 1e3 + PAPER_OFFSET_MM
+            col[0].plot(t, yd, 'k--', lw=0.9, label='desired')
+            col[1].plot(t, y - yd, color='tab:red', lw=0.7)
+        col[0].plot(t, y, color='tab:blue', lw=0.9, label='real')
+        col[0].legend(loc='best', fontsize=7, frameon=False)
+        valves = act.valves_sampled()
+        if valves is not None:
+            col[2].step(t, chamber_p_switching(valves[w]), where='post', lw=0.5,
+                        color='tab:green')
+            _mode_panel(col[4], t, active_modes(valves[w]))
+        col[2].set_ylim(-1.3, 1.3)
+        col[2].set_yticks([-1, 0, 1])
+        _duty_panel(col[3], t, None if act.duty is None else act.duty[w])
+        col[0].set_title(titles[j] if titles else _title(view), fontsize=9)
+        col[4].set_xlabel('time (s)')
+        for ax in col:
+            ax.grid(True, lw=0.3, alpha=0.5)
+            ax.tick_params(labelsize=7)
+    labels = ('position (mm)', 'error (mm)', 'valves 1/2\n(+1 supply, -1 exh.)',
+              'duty cycle', 'active mode')
+    for ax, lab in zip(axes[:, 0], labels):
+        ax.set_ylabel(lab, fontsize=8)
+    if suptitle:
+        fig.suptitle(suptitle, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def teleop_figure(views, path, t_range=None, titles=None, suptitle=None):
+    """Write a Fig. 15 style figure of teleoperation RunViews to ``path``."""
+    n = len(views)
+    fig, axes = plt.subplots(4, n, figsize=(4.6 * n + 0.6, 8.0), sharex='col',
+                             squeeze=False, gridspec_kw={'height_ratios': [3, 2.5, 1.5, 1.5]})
+    for j, view in enumerate(views):
+        m, s = view.actuators['master'], view.actuators['slave']
+        w = _window(m, t_range)
+        t = m.t[w]
+        col = axes[:, j]
+        col[0].plot(t, m.position()[w] * 1e3, color='tab:blue', lw=0.9, label='master y_m')
+        col[0].plot(t, s.position()[w] * 1e3, color='tab:orange', lw=0.9, label='slave y_s')
+        col[0].axhline(view.wall_position * 1e3, color='k', ls=':', lw=0.8,
+                       label='soft wall')
+        col[0].legend(loc='lower left', fontsize=7, frameon=False, ncol=3)
+        if m.force is not None:
+            col[1].plot(t, m.force[w], color='tab:blue', lw=0.7, label='hand F_h (master)')
+        if s.force is not None:
+            col[1].plot(t, -s.force[w], color='tab:orange', lw=0.9,
+                        label='-F_env (slave contact)')
+        col[1].legend(loc='upper left', fontsize=7, frameon=False)
+        for act, colour, off, name in ((m, 'tab:blue', 0.0, 'master'),
+                                       (s, 'tab:orange', 0.0, 'slave')):
+            v = act.valves_sampled()
+            if v is None:
+                continue
+            col[2].step(t, chamber_p_switching(v[w]) + off, where='post', lw=0.4,
+                        color=colour, label=name, alpha=0.8)
+            modes = active_modes(v[w])
+            col[3].step(t, modes, where='post', lw=0.4, color=colour, alpha=0.8, label=name)
+        col[2].set_ylim(-1.3, 1.3)
+        col[2].set_yticks([-1, 0, 1])
+        col[2].legend(loc='upper right', fontsize=6, frameon=False, ncol=2)
+        col[3].set_yticks(range(1, 8))
+        col[3].set_ylim(0.5, 7.5)
+        col[0].set_title(titles[j] if titles else _title(view), fontsize=9)
+        col[3].set_xlabel('time (s)')
+        for ax in col:
+            ax.grid(True, lw=0.3, alpha=0.5)
+            ax.tick_params(labelsize=7)
+    labels = ('position (mm)', 'force (N)', 'valves 1/2\n(+1 supply, -1 exh.)', 'active mode')
+    for ax, lab in zip(axes[:, 0], labels):
+        ax.set_ylabel(lab, fontsize=8)
+    if suptitle:
+        fig.suptitle(suptitle, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def sweep_figure(curves, path, title=''):
+    """
+    Write RMS error and TNSS against frequency (Figs. 10-12) to ``path``.
+
+    ``curves``: list of (label, frequencies Hz, rms mm, tnss Hz, style dict).
+    """
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.0, 5.6), sharex=True)
+    for label, f, rms_mm, tnss, style in curves:
+        ax1.plot(f, rms_mm, marker='o', ms=3.5, label=label, **style)
+        ax2.plot(f, tnss, marker='s', ms=3.5, label=label, **style)
+    ax1.set_ylabel('RMS tracking error (mm)')
+    ax2.set_ylabel('TNSS (Hz)')
+    ax2.set_xlabel('sine frequency (Hz), amplitude 20 mm')
+    for ax in (ax1, ax2):
+        ax.grid(True, lw=0.3, alpha=0.6)
+        ax.legend(fontsize=8, frameon=False)
+    ax1.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def bar_figure(groups, series, path, ylabel, title='', log=False):
+    """Write a grouped bar chart: ``series`` {label: [value per group]} to ``path``."""
+    fig, ax = plt.subplots(figsize=(max(7.0, 0.75 * len(groups) + 2), 4.2))
+    width = 0.8 / max(1, len(series))
+    x = np.arange(len(groups))
+    for i, (label, vals) in enumerate(series.items()):
+        ax.bar(x + (i - (len(series) - 1) / 2) * width, vals, width, label=label)
+    ax.set_xticks(x)
+    ax.set_xticklabels(groups, fontsize=7, rotation=30, ha='right')
+    if log:
+        ax.set_yscale('log')
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8, frameon=False)
+    ax.grid(True, axis='y', lw=0.3, alpha=0.6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def tuning_figure(tune, path):
+    """Write the SC threshold scan: J over (eps, beta) and SC switching against eps."""
+    rows = tune['rows']
+    eps = sorted({r['epsilon'] for r in rows})
+    betas = sorted({r['beta'] for r in rows})
+    grid = np.full((len(betas), len(eps)), np.nan)
+    for r in rows:
+        grid[betas.index(r['beta']), eps.index(r['epsilon'])] = 100 * r['J']
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.0, 4.2))
+    im = ax1.imshow(grid, origin='lower', aspect='auto', cmap='viridis_r', vmin=0, vmax=5)
+    ax1.set_xticks(range(len(eps)))
+    ax1.set_xticklabels([f'{e:g}' for e in eps], fontsize=7)
+    ax1.set_yticks(range(len(betas)))
+    ax1.set_yticklabels([f'{b:g}' for b in betas], fontsize=7)
+    ax1.set_xlabel('eps (m/s^2)')
+    ax1.set_ylabel('beta (m/s^2)')
+    for i in range(len(betas)):
+        for j in range(len(eps)):
+            if np.isfinite(grid[i, j]):
+                ax1.text(j, i, f'{grid[i, j]:.1f}', ha='center', va='center', fontsize=6,
+                         color='w' if grid[i, j] > 2.5 else 'k')
+    b = tune['best']
+    ax1.plot(eps.index(b['epsilon']), betas.index(b['beta']), 's', mfc='none', mec='r', ms=14,
+             mew=2)
+    fig.colorbar(im, ax=ax1, label='J (%): RMS difference SC vs MBC on E1')
+    ax1.set_title('stage 1: J <= 2 % almost everywhere', fontsize=9)
+    sc3 = {r['epsilon']: (r['tnss_sc3_hz'], r['steady_tnss_sc3_hz']) for r in rows}
+    ax2.semilogy(eps, [sc3[e][0] for e in eps], 'o-', label='SC3 TNSS, whole E1')
+    ax2.semilogy(eps, [max(sc3[e][1], 0.05) for e in eps], 's--', label='SC3 TNSS at rest')
+    best7 = [min((r for r in rows if r['epsilon'] == e), key=lambda r: r['J'])['tnss_sc7_hz']
+             for e in eps]
+    ax2.semilogy(eps, best7, '^-', label='SC7 TNSS (best beta)')
+    ax2.axhline(50.0, color='k', ls=':', lw=0.8, label='limit-cycle threshold 50 Hz')
+    ax2.axvline(b['epsilon'], color='r', lw=0.8, label=f'chosen eps {b["epsilon"]:g}')
+    ax2.set_xscale('log')
+    ax2.set_xlabel('eps (m/s^2)')
+    ax2.set_ylabel('TNSS (Hz)')
+    ax2.legend(fontsize=7, frameon=False)
+    ax2.grid(True, which='both', lw=0.3, alpha=0.5)
+    ax2.set_title('stage 2: smallest eps without a limit cycle at rest', fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
