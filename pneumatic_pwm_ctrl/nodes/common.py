@@ -9,7 +9,9 @@ node clock at publication and ``t`` is seconds since the first stamp seen.
 
 import argparse
 import math
+import os
 import sys
+import time
 
 NS_PER_S = 1_000_000_000
 
@@ -176,6 +178,18 @@ class NodeBase:
         self._diag_pub.publish(arr)
 
 
+def warm_up_kernels():
+    """Load the compiled (numba) kernels now, not on sample 0 (~0.5 s the first time)."""
+    from ..core.flow import mass_flow
+    from ..core.model import ActuatorModel
+    from ..core.plant import PneumaticPlant
+    mass_flow(3e5, 2e5, 5e-9, 0.35, 0.999, 296.0)
+    ActuatorModel().evaluate(0.0, 0.0, 0.0, 2e5, 2e5)
+    plant = PneumaticPlant()
+    plant.command(0.0, (1, 0, 0, 1))
+    plant.advance(0.004, 0.0)
+
+
 def parse_cli(prog, description, argv=None):
     """Parse --help / unknown args (ROS args removed); return the remaining argv."""
     from rclpy.utilities import remove_ros_args
@@ -197,6 +211,7 @@ def run_node(node_factory, prog, description, argv=None):
 
     from ..core.params import ParameterError
     from rclpy.task import Future
+    warm_up_kernels()
     rclpy.init(args=argv)
     node = None
     code = 0
@@ -209,8 +224,21 @@ def run_node(node_factory, prog, description, argv=None):
             stop = Future()
         # EventsExecutor.spin() (rclpy 7.1 wheels) never returns and holds the GIL;
         # spinning with a timeout behaves: callbacks run, signals and stop_future end it.
-        while rclpy.ok() and not stop.done():
-            executor.spin_until_future_complete(stop, timeout_sec=0.5)
+        profile = os.environ.get('PNEUMATIC_NODE_PROFILE')
+        if profile:
+            import cProfile
+            prof = cProfile.Profile()
+            prof.enable()
+        cpu0 = time.process_time()
+        try:
+            while rclpy.ok() and not stop.done():
+                executor.spin_until_future_complete(stop, timeout_sec=0.5)
+        finally:
+            if profile:
+                prof.disable()
+                prof.dump_stats(f'{profile}.{prog}.{os.getpid()}.prof')
+                print(f'{prog}: spin cpu {time.process_time() - cpu0:.3f} s',
+                      file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterError, ValueError) as exc:

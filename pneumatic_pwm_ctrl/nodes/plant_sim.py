@@ -131,6 +131,17 @@ class PlantSim(Node, NodeBase):
             self._t0 = None
             self._timer = self.create_timer(self.dt, self._tick, clock=self._steady())
         self._last_progress = time.monotonic()
+        self._run_started = None
+
+    def finish(self, code=0):
+        """Log the real-time factor of the run, then stop."""
+        if self._run_started is not None and not self.stop_future.done():
+            wall = time.monotonic() - self._run_started
+            sim = self.k * self.dt
+            self.rtf = sim / wall if wall > 0 else float('nan')
+            self.get_logger().info(f'done: {self.k} samples, {sim:.3f} s simulated in '
+                                   f'{wall:.3f} s wall (real-time factor {self.rtf:.2f})')
+        super().finish(code)
 
     @staticmethod
     def _steady():
@@ -274,7 +285,7 @@ class PlantSim(Node, NodeBase):
         self._start_timer.cancel()
         self.destroy_timer(self._start_timer)
         self.get_logger().info('lockstep: graph up, starting at t = 0')
-        self._last_progress = time.monotonic()
+        self._last_progress = self._run_started = time.monotonic()
         self._publish_clock_and_sensors(0)
 
     # --- realtime --------------------------------------------------------------
@@ -283,6 +294,7 @@ class PlantSim(Node, NodeBase):
         dt_ns = self.clock.dt_ns
         if self._t0 is None:
             self._t0 = now
+            self._run_started = time.monotonic()
             self._stamp_and_publish(now)
             return
         due = (now - self._t0) // dt_ns

@@ -1,0 +1,104 @@
+"""
+The teleoperation pair as separate processes, lockstep, 20 simulated seconds, 3 and 7 modes.
+
+scripts/teleop_pair.sh runs both plants, the force and position controllers, two
+schedulers, the coordinator, the simulated operator and the recorder.  Checked:
+
+* the bag equals core.experiment.run_teleop (seed 0: master seed 0, slave seed 1)
+  sample for sample (positions, duty cycles, valve states, hand force);
+* the slave tracks the master: RMS(y_s - y_m) < 5 mm and below half the master's
+  motion RMS (measured 3.5 mm / 3.7 mm for 3 / 7 modes against 8.5 mm);
+* in contact the hand force follows the environment force: both low-passed at 2 Hz,
+  RMS(F_hand + F_env) < 2 N and correlation(F_hand, -F_env) > 0.8 (measured 1.0 N /
+  0.8 N and 0.90 / 0.91);
+* 7 modes switch less than 3 modes, when the offline runner says so (6474 vs 6896
+  at the time of writing); otherwise the comparison is an xfail with the numbers.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.signal import butter, filtfilt
+
+from pneumatic_pwm_ctrl.bag import reader
+from pneumatic_pwm_ctrl.core.experiment import run_teleop
+from pneumatic_pwm_ctrl.core.metrics import rms, total_switches
+from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.nodes.harness import GraphRun
+
+REPO = Path(__file__).resolve().parents[1]
+DURATION = 20.0
+N = int(round(DURATION / 0.002))
+WALL = 0.0145
+
+
+@pytest.fixture(scope='module')
+def runs(tmp_path_factory):
+    out = {}
+    for modes in (3, 7):
+        bag = tmp_path_factory.mktemp(f'pair{modes}') / 'bag'
+        args = ['--modes', str(modes), '--duration', str(DURATION), '--bag', str(bag)]
+        with GraphRun(REPO, 'teleop_pair.sh', args) as run:
+            rc = run.wait(timeout=600)
+        assert rc == 0, f'teleop_pair.sh exited {rc}\n{run.stdout}\n{run.stderr}'
+        offline = run_teleop(load_scenario('E7'), f'MBC{modes}', 0)
+        out[modes] = (reader.read_bag(bag), offline, run)
+    return out
+
+
+def _signals(bag, ns):
+    _, y = reader.joint_position(bag, ns)
+    _, duty = reader.duty_cycles(bag, ns)
+    _, valves = reader.valve_states(bag, ns)
+    _, force = reader.load_cell(bag, ns)
+    return y, duty, valves, force
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('modes', [3, 7])
+def test_pair_equals_offline(runs, modes):
+    bag, offline, _ = runs[modes]
+    assert not bag.truncated, bag.message
+    for ns in ('master', 'slave'):
+        ref = offline.actuators[ns].data
+        y, duty, valves, force = _signals(bag, '/' + ns)
+        assert len(y) == len(duty) == len(valves) == N
+        np.testing.assert_allclose(y, ref['y'], rtol=1e-9, atol=0)
+        np.testing.assert_allclose(force, ref['force'], rtol=1e-9, atol=0)
+        np.testing.assert_allclose(duty, ref['duty'], rtol=1e-9, atol=0)
+        np.testing.assert_array_equal(valves, ref['valves'])
+    _, hand = reader.series(bag, '/master/external_force', lambda m: m.wrench.force.x)
+    np.testing.assert_allclose(hand, offline.actuators['master'].data['hand_force'],
+                               rtol=1e-9, atol=0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('modes', [3, 7])
+def test_pair_tracks_and_reflects_force(runs, modes):
+    bag, _, _ = runs[modes]
+    ym, _, _, f_hand = _signals(bag, '/master')
+    ys, _, _, f_env = _signals(bag, '/slave')
+    e = ys - ym
+    assert rms(e) < 5e-3, f'slave-master RMS {rms(e) * 1e3:.2f} mm'
+    assert rms(e) < 0.5 * rms(ym), (rms(e), rms(ym))
+    contact = ys > WALL
+    assert contact.mean() > 0.05, 'the slave never reached the wall'
+    b, a = butter(2, 2.0, fs=500.0)
+    fh, fe = filtfilt(b, a, f_hand), filtfilt(b, a, f_env)
+    err = rms((fh + fe)[contact])
+    corr = np.corrcoef(fh[contact], -fe[contact])[0, 1]
+    assert err < 2.0, f'hand vs environment force RMS {err:.2f} N in contact'
+    assert corr > 0.8, f'hand vs environment force correlation {corr:.2f}'
+
+
+@pytest.mark.slow
+def test_seven_modes_switch_less(runs):
+    graph = {m: sum(total_switches(_signals(runs[m][0], ns)[2]) for ns in ('/master', '/slave'))
+             for m in (3, 7)}
+    offline = {m: runs[m][1].metrics['total_switches'] for m in (3, 7)}
+    assert graph == offline
+    if not offline[7] < offline[3]:
+        pytest.xfail(f'offline core: 7 modes {offline[7]} switches, 3 modes {offline[3]}: '
+                     f'not fewer with 7 modes')
+    assert graph[7] < graph[3], graph
