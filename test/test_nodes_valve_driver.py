@@ -1,0 +1,141 @@
+"""
+valve_driver: the logic below the GPIO calls everywhere, the real GPIO path where possible.
+
+ValveLogic (line mapping, active-low polarity, interlock, watchdog) runs with a fake
+line setter and a fake clock.  The executable must refuse to start with one line
+and exit status 1 where gpiod or /dev/gpiochip* is missing; the kernel's gpio-sim
+test runs only on a machine that has it.
+"""
+
+import glob
+import os
+import subprocess
+import sys
+
+import pytest
+
+from pneumatic_pwm_ctrl.nodes.valve_driver import gpio_unavailable, ValveLogic
+
+
+class Recorder:
+    def __init__(self):
+        self.calls = []
+
+    def __call__(self, levels):
+        self.calls.append(dict(levels))
+
+
+class FakeClock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def _logic(active_low=False, timeout=0.05):
+    out, clock = Recorder(), FakeClock()
+    return ValveLogic([17, 27, 22, 23], active_low, timeout, out, clock), out, clock
+
+
+def test_starts_closed_and_maps_lines():
+    logic, out, _ = _logic()
+    assert out.calls == [{17: 0, 27: 0, 22: 0, 23: 0}]
+    assert logic.command([1, 0, 0, 1]) == ''
+    assert out.calls[-1] == {17: 1, 27: 0, 22: 0, 23: 1}
+    assert logic.counters['switches'] == 2
+
+
+def test_active_low_inverts_levels():
+    logic, out, _ = _logic(active_low=True)
+    assert out.calls[0] == {17: 1, 27: 1, 22: 1, 23: 1}   # closed = high
+    logic.command([0, 1, 1, 0])
+    assert out.calls[-1] == {17: 1, 27: 0, 22: 0, 23: 1}
+
+
+@pytest.mark.parametrize('bad', [[1, 1, 0, 0], [0, 0, 1, 1], [1, 1, 1, 1], [0, 0, 0],
+                                 [0, 0, 0, 0, 0], [2, 0, 0, 0]])
+def test_refuses_forbidden_and_malformed(bad):
+    logic, out, _ = _logic()
+    logic.command([0, 1, 1, 0])
+    n = len(out.calls)
+    assert logic.command(bad) != ''
+    assert len(out.calls) == n and logic.state == (0, 1, 1, 0)
+    assert logic.counters['rejected'] == 1
+
+
+def test_watchdog_closes_every_valve():
+    logic, out, clock = _logic(timeout=0.05)
+    assert not logic.check_watchdog()          # no command yet: nothing to time out
+    logic.command([1, 0, 0, 1])
+    clock.t += 0.04
+    assert not logic.check_watchdog()
+    clock.t += 0.02
+    assert logic.check_watchdog()
+    assert logic.state == (0, 0, 0, 0) and out.calls[-1] == {17: 0, 27: 0, 22: 0, 23: 0}
+    assert not logic.check_watchdog()          # trips once
+    assert logic.counters['watchdog_trips'] == 1
+    logic.command([0, 1, 1, 0])                # commands resume the valves
+    assert logic.state == (0, 1, 1, 0)
+
+
+def test_bad_line_configuration():
+    with pytest.raises(ValueError):
+        ValveLogic([1, 2, 3], False, 0.05, Recorder())
+    with pytest.raises(ValueError):
+        ValveLogic([1, 1, 2, 3], False, 0.05, Recorder())
+
+
+@pytest.mark.skipif(not gpio_unavailable(), reason='this machine has usable GPIO')
+def test_refuses_to_start_without_gpio():
+    proc = subprocess.run([sys.executable, '-m', 'pneumatic_pwm_ctrl.nodes.valve_driver'],
+                          capture_output=True, text=True, timeout=120,
+                          stdin=subprocess.DEVNULL)
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('valve_driver: '), proc.stderr
+    assert 'gpio' in lines[0].lower()
+
+
+def _gpio_sim_reason():
+    if not os.path.isdir('/sys/kernel/config/gpio-sim'):
+        return 'no gpio-sim (configfs /sys/kernel/config/gpio-sim) on this machine'
+    if os.geteuid() != 0:
+        return 'gpio-sim needs root'
+    try:
+        import gpiod  # noqa: F401
+    except ImportError:
+        return 'gpiod Python bindings not installed'
+    return ''
+
+
+@pytest.mark.skipif(bool(_gpio_sim_reason()), reason=_gpio_sim_reason() or 'n/a')
+def test_gpio_sim_lines_follow_commands(tmp_path):
+    """Drive a gpio-sim chip and read the line values back through sysfs."""
+    from pneumatic_pwm_ctrl.nodes.valve_driver import GpiodLines
+    base = f'/sys/kernel/config/gpio-sim/pneumatic{os.getpid()}'
+    os.makedirs(f'{base}/bank0')
+    try:
+        with open(f'{base}/bank0/num_lines', 'w') as fh:
+            fh.write('4')
+        with open(f'{base}/live', 'w') as fh:
+            fh.write('1')
+        with open(f'{base}/bank0/chip_name') as fh:
+            chip = '/dev/' + fh.read().strip()
+        dev = glob.glob(f'/sys/devices/platform/{open(f"{base}/dev_name").read().strip()}'
+                        f'/{os.path.basename(chip)}/sim_gpio*')
+        gpio = GpiodLines(chip, [0, 1, 2, 3], 'pneumatic-test')
+        logic = ValveLogic([0, 1, 2, 3], True, 0.05, gpio.set)
+        logic.command([1, 0, 0, 1])
+
+        def value(i):
+            path = [d for d in dev if d.endswith(f'sim_gpio{i}')][0]
+            with open(f'{path}/value') as fh:
+                return int(fh.read())
+        assert [value(i) for i in range(4)] == [0, 1, 1, 0]   # active-low
+        gpio.release()
+    finally:
+        with open(f'{base}/live', 'w') as fh:
+            fh.write('0')
+        os.rmdir(f'{base}/bank0')
+        os.rmdir(base)
