@@ -19,9 +19,10 @@ stamp="$(date +%Y%m%d_%H%M%S)"
 
 run() { echo "[run_main] $*"; "$@"; }
 
-# The main job, one line: the offline teleoperation experiment E7 with MBC7,
-# printing its metrics. To run the ROS teleoperation pair instead, replace it with
-#   main_job() { run bash "$repo/scripts/teleop_pair.sh" "$@"; }
-main_job() { run pneumatic_experiment --scenario E7 --controller MBC7 --bag "runs/e7_$stamp" "$@"; }
+# The main job, one line: the ROS teleoperation pair (E7, 7 modes, lockstep, 20 s)
+# as separate processes, recorded to runs/teleop_<stamp>, printing its metrics.
+# The offline runner of the same experiment is
+#   main_job() { run pneumatic_experiment --scenario E7 --controller MBC7 --bag "runs/e7_$stamp" "$@"; }
+main_job() { run bash "$repo/scripts/teleop_pair.sh" --bag "runs/teleop_$stamp" "$@"; }
 
 main_job "$@"

@@ -237,8 +237,9 @@ def run_node(node_factory, prog, description, argv=None):
             if profile:
                 prof.disable()
                 prof.dump_stats(f'{profile}.{prog}.{os.getpid()}.prof')
+            if profile or os.environ.get('PNEUMATIC_NODE_CPU') == '1':
                 print(f'{prog}: spin cpu {time.process_time() - cpu0:.3f} s',
-                      file=sys.stderr)
+                      file=sys.stderr, flush=True)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterError, ValueError) as exc:

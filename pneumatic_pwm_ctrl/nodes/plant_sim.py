@@ -101,8 +101,13 @@ class PlantSim(Node, NodeBase):
         self.forces = deque()      # lockstep: (k, f) in arrival order
         self.f_ext = 0.0
         self.latest_valves = (0, 0, 0, 0)
-        self.counters.update(late_ticks=0, missed_samples=0, valve_switches=0,
+        self.counters.update(late_ticks=0, skipped_ticks=0, missed_samples=0, valve_switches=0,
                              stalled_waits=0)
+        self.wait_nodes = [n.strip() for n in self.p['wait_for_nodes'].split(',')
+                           if n.strip()]
+        self.peers = []
+        self._graph_up_at = None
+        self._start_timer = None
         if self.lockstep:
             if self.owner:
                 self.pub_clock = self.create_publisher(Clock, '/clock', qos)
@@ -113,9 +118,6 @@ class PlantSim(Node, NodeBase):
                     self.create_subscription(
                         Clock, f'{peer}/lockstep_ready',
                         lambda msg, peer=peer: self._on_peer_ready(peer, msg), qos)
-                self.wait_nodes = [n.strip() for n in self.p['wait_for_nodes'].split(',')
-                                   if n.strip()]
-                self._graph_up_at = None
                 self._start_timer = self.create_timer(0.1, self._startup_check,
                                                       clock=self._steady())
             else:
@@ -127,9 +129,12 @@ class PlantSim(Node, NodeBase):
             self._pub_wall = np.zeros(LATENCY_BUFFER, dtype=np.int64)
             self._n_lat = 0
             self._n_cmd = 0
+            self._lat_offset = None
             self._fresh = False
             self._t0 = None
-            self._timer = self.create_timer(self.dt, self._tick, clock=self._steady())
+            self._timer = None
+            self._start_timer = self.create_timer(0.1, self._startup_check,
+                                                  clock=self._steady())
         self._last_progress = time.monotonic()
         self._run_started = None
 
@@ -186,9 +191,16 @@ class PlantSim(Node, NodeBase):
         else:
             self.latest_valves = tuple(msg.data)
             self._fresh = True
-            n = self._n_cmd
+            published = self.counters['samples']
+            if published == 0:
+                return
+            if self._lat_offset is None:
+                # The first command answers the latest sample (sample 0 has no reference
+                # at the controller yet); the n-th command after it answers sample n later.
+                self._lat_offset = published - 1
+            n = self._n_cmd + self._lat_offset
             self._n_cmd += 1
-            if n < self.counters['samples']:
+            if n < published:
                 i = self._n_lat % LATENCY_BUFFER
                 self._lat[i] = (time.monotonic_ns() - self._pub_wall[n % LATENCY_BUFFER]) * 1e-9
                 self._n_lat += 1
@@ -264,17 +276,20 @@ class PlantSim(Node, NodeBase):
             self.pending_clock = kc
 
     def _startup_check(self):
-        """Owner: start sample 0 once the graph is up and settled."""
+        """Start sample 0 once the graph is up and settled (lockstep owner, realtime)."""
         names = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
         missing = [n for n in self.wait_nodes if n not in names]
         matched = (self.pub_js.get_subscription_count() > 0
                    and self.count_publishers(self.resolve_topic_name('valve_command')) > 0)
+        if self.wait_ext:
+            matched = matched and self.count_publishers(
+                self.resolve_topic_name('external_force')) > 0
         for peer in self.peers:
             matched = matched and self.count_publishers(f'{peer}/lockstep_ready') > 0
         if missing or not matched:
             self._graph_up_at = None
             self.get_logger().info(
-                f'lockstep: waiting for {", ".join(missing) or "endpoint matching"}',
+                f'waiting for {", ".join(missing) or "endpoint matching"}',
                 throttle_duration_sec=5.0)
             return
         now = time.monotonic()
@@ -284,9 +299,12 @@ class PlantSim(Node, NodeBase):
             return
         self._start_timer.cancel()
         self.destroy_timer(self._start_timer)
-        self.get_logger().info('lockstep: graph up, starting at t = 0')
+        self.get_logger().info(f'{self.p["clock_mode"]}: graph up, starting at t = 0')
         self._last_progress = self._run_started = time.monotonic()
-        self._publish_clock_and_sensors(0)
+        if self.lockstep:
+            self._publish_clock_and_sensors(0)
+        else:
+            self._timer = self.create_timer(self.dt, self._tick, clock=self._steady())
 
     # --- realtime --------------------------------------------------------------
     def _tick(self):
@@ -301,10 +319,12 @@ class PlantSim(Node, NodeBase):
         steps = due - self.k
         if steps <= 0:
             return
-        if now - (self._t0 + due * dt_ns) > dt_ns // 2:
+        # Tick k+1 is due at t0 + (k+1) dt: later than half a sample is a late tick,
+        # and every further sample it covers is a missed tick.
+        if now - (self._t0 + (self.k + 1) * dt_ns) > dt_ns // 2:
             self.counters['late_ticks'] += 1
         if steps > 1:
-            self.counters['late_ticks'] += steps - 1
+            self.counters['skipped_ticks'] += steps - 1
         if not self._fresh:
             self.counters['missed_samples'] += 1
         self._fresh = False
