@@ -118,7 +118,7 @@ def render():
                 text = desc + (f' ({source})' if source else '')
                 out.append(f'| `{pname}` | {_fmt(default)} | {_cell(unit)} | {rng} | '
                            f'{"yes" if ro else "no"} | {_cell(text)} |')
-        out.append(f'| `use_sim_time` | false | | | no | rclpy built-in: use /clock |')
+        out.append('| `use_sim_time` | false | | | no | rclpy built-in: use /clock |')
         out.append('| `start_type_description_service` | true | | | yes | rclpy built-in |')
         out.append('')
     return '\n'.join(out).rstrip() + '\n'

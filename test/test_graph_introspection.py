@@ -13,12 +13,9 @@ import subprocess
 import sys
 import time
 
-import pytest
-
-rclpy = pytest.importorskip('rclpy')
-
-from pneumatic_pwm_ctrl.nodes import spec  # noqa: E402
-from pneumatic_pwm_ctrl.nodes.harness import GraphRun  # noqa: E402
+from pneumatic_pwm_ctrl.nodes import spec
+from pneumatic_pwm_ctrl.nodes.harness import GraphRun
+import rclpy
 
 REPO = Path(__file__).resolve().parents[1]
 NS = '/actuator'

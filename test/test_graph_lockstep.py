@@ -11,12 +11,11 @@ shortened to a few simulated seconds for CI time (the full 12 s E1 was run by ha
 from pathlib import Path
 
 import numpy as np
-import pytest
-
 from pneumatic_pwm_ctrl.bag import reader
 from pneumatic_pwm_ctrl.core.experiment import run_position
 from pneumatic_pwm_ctrl.core.scenarios import load_scenario
 from pneumatic_pwm_ctrl.nodes.harness import GraphRun
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 DURATION = 2.5  # simulated s

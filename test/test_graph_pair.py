@@ -18,14 +18,13 @@ schedulers, the coordinator, the simulated operator and the recorder.  Checked:
 from pathlib import Path
 
 import numpy as np
-import pytest
-from scipy.signal import butter, filtfilt
-
 from pneumatic_pwm_ctrl.bag import reader
 from pneumatic_pwm_ctrl.core.experiment import run_teleop
 from pneumatic_pwm_ctrl.core.metrics import rms, total_switches
 from pneumatic_pwm_ctrl.core.scenarios import load_scenario
 from pneumatic_pwm_ctrl.nodes.harness import GraphRun
+import pytest
+from scipy.signal import butter, filtfilt
 
 REPO = Path(__file__).resolve().parents[1]
 DURATION = 20.0

@@ -11,12 +11,10 @@ forwarded.
 import math
 import os
 
+from pneumatic_pwm_ctrl.nodes import spec
+from pneumatic_pwm_ctrl.nodes.harness import pick_domain_id
 import pytest
-
-rclpy = pytest.importorskip('rclpy')
-
-from pneumatic_pwm_ctrl.nodes import spec  # noqa: E402
-from pneumatic_pwm_ctrl.nodes.harness import pick_domain_id  # noqa: E402
+import rclpy
 
 
 @pytest.fixture(scope='module')

@@ -12,9 +12,8 @@ import os
 import subprocess
 import sys
 
-import pytest
-
 from pneumatic_pwm_ctrl.nodes.valve_driver import gpio_unavailable, ValveLogic
+import pytest
 
 
 class Recorder:
@@ -125,7 +124,7 @@ def test_gpio_sim_lines_follow_commands(tmp_path):
         dev = glob.glob(f'/sys/devices/platform/{open(f"{base}/dev_name").read().strip()}'
                         f'/{os.path.basename(chip)}/sim_gpio*')
         gpio = GpiodLines(chip, [0, 1, 2, 3], 'pneumatic-test')
-        logic = ValveLogic([0, 1, 2, 3], True, 0.05, gpio.set)
+        logic = ValveLogic([0, 1, 2, 3], True, 0.05, gpio.set_levels)
         logic.command([1, 0, 0, 1])
 
         def value(i):

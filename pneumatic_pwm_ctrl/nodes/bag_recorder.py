@@ -173,7 +173,7 @@ class BagRecorder(Node, NodeBase):
         """Store the parameters and close the bag (a complete, indexed bag)."""
         if self.bag.closed:
             return
-        mine = {k: v for k, v in self.p.values.items()}
+        mine = dict(self.p.values)
         params = dict(self.params)
         params[self.get_fully_qualified_name()] = mine
         try:

@@ -17,21 +17,21 @@ NS_PER_S = 1_000_000_000
 
 
 def lockstep_qos():
-    """RELIABLE, KEEP_ALL, VOLATILE: nothing of a lockstep sample may be dropped."""
+    """Return RELIABLE, KEEP_ALL, VOLATILE: nothing of a lockstep sample may be dropped."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE)
 
 
 def realtime_qos():
-    """RELIABLE, KEEP_LAST 10: the latest value matters, old ones may go."""
+    """Return RELIABLE, KEEP_LAST 10: the latest value matters, old ones may go."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.RELIABLE)
 
 
 def data_qos(clock_mode):
-    """QoS of the sample topics for a clock mode."""
+    """Return the QoS of the sample topics for a clock mode."""
     return lockstep_qos() if clock_mode == 'lockstep' else realtime_qos()
 
 

@@ -13,6 +13,7 @@ import signal
 import subprocess
 import time
 
+
 def pick_domain_id(seed=None):
     """Return a ROS_DOMAIN_ID in 1..100, different per process and call."""
     rng = random.Random(seed if seed is not None else (os.getpid() * 7919 + time.time_ns()))

@@ -10,8 +10,8 @@ the law runs on every joint_states with the latest other inputs, and inputs olde
 than the joint_states are counted as stale.
 """
 
-from ..core.plant import Measurement
 from .common import finite, stamp_to_ns
+from ..core.plant import Measurement
 
 JS, PP, PN, LC, REF = range(5)
 

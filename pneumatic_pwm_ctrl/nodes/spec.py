@@ -52,7 +52,7 @@ GROUP_CLASSES = {
 COMMON = [
     Param('clock_mode', 'lockstep', "time base: 'lockstep' (sample by sample on /clock, "
           "use_sim_time) or 'realtime' (wall clock, never waits)", True, None, CLOCK_MODES),
-    Param('scenario', '', "named scenario (E1..E7) or scenario YAML whose values become "
+    Param('scenario', '', 'named scenario (E1..E7) or scenario YAML whose values become '
           "this node's parameter defaults; '' = the core defaults", True),
 ]
 
@@ -81,7 +81,7 @@ NODES = {
             Param('duration', 0.0, 'stop after this long (s; simulated in lockstep, wall in '
                   'realtime); 0 = the scenario duration if a scenario is set, else run '
                   'until stopped', True, (0.0, 1e6)),
-            Param('plant_group', 'plant', "scenario group that gives the plant defaults: "
+            Param('plant_group', 'plant', 'scenario group that gives the plant defaults: '
                   "'plant', 'master_plant' or 'slave_plant'", True, None,
                   ('plant', 'master_plant', 'slave_plant')),
             Param('wait_for_external_force', False, 'lockstep: wait for external_force of '

@@ -98,7 +98,7 @@ class GpiodLines:
         self.request = gpiod.request_lines(chip, consumer=consumer,
                                            config={tuple(int(x) for x in lines): settings})
 
-    def set(self, levels):
+    def set_levels(self, levels):
         """Set {line: 0/1} physical levels."""
         v = self._value
         self.request.set_values({line: v.ACTIVE if lvl else v.INACTIVE
@@ -144,7 +144,7 @@ def _make_node():
                 raise ValueError(reason)
             self.gpio = GpiodLines(self.p['chip'], self.p['lines'], self.p['consumer'])
             self.logic = ValveLogic(self.p['lines'], self.p['active_low'],
-                                    self.p['watchdog_timeout'], self.gpio.set)
+                                    self.p['watchdog_timeout'], self.gpio.set_levels)
             self.create_subscription(UInt8MultiArray, 'valve_command', self._on_valves,
                                      data_qos('realtime'))
             from rclpy.clock import Clock, ClockType
