@@ -45,17 +45,19 @@ def _window(act, t_range):
 
 
 def _duty_panel(ax, t, duty):
-    """Plot the duty cycles of the modes that are used, as lines."""
+    """Plot the duty cycles of the active modes M2..M9 (d1 = 1 - their sum), as lines."""
     if duty is None:
         ax.text(0.5, 0.5, 'no duty_cycle topic', transform=ax.transAxes, ha='center')
         return
-    used = [i for i in range(9) if np.nanmax(np.abs(duty[:, i])) > 1e-9]
+    used = [i for i in range(1, 9) if np.nanmax(np.abs(duty[:, i])) > 1e-9]
     for i in used:
         ax.plot(t, duty[:, i], lw=0.8, color=MODE_COLOURS[i + 1], label=f'd{i + 1}',
                 drawstyle='steps-post')
     ax.set_ylim(-0.05, 1.05)
     if used:
-        ax.legend(loc='upper right', fontsize=6, ncol=min(len(used), 7), frameon=False)
+        ax.legend(loc='lower left', bbox_to_anchor=(0.0, 0.98), fontsize=6,
+                  ncol=len(used), frameon=False, borderaxespad=0.0, handlelength=1.2,
+                  columnspacing=0.8)
 
 
 def _mode_panel(ax, t, modes):
@@ -106,7 +108,7 @@ def position_figure(views, path, t_range=None, titles=None, suptitle=None):
             ax.grid(True, lw=0.3, alpha=0.5)
             ax.tick_params(labelsize=7)
     labels = ('position (mm)', 'error (mm)', 'valves 1/2\n(+1 supply, -1 exh.)',
-              'duty cycle', 'active mode')
+              'duty cycle\n(M2-M7)', 'active mode')
     for ax, lab in zip(axes[:, 0], labels):
         ax.set_ylabel(lab, fontsize=8)
     if suptitle:
@@ -129,8 +131,10 @@ def teleop_figure(views, path, t_range=None, titles=None, suptitle=None):
         col = axes[:, j]
         col[0].plot(t, m.position()[w] * 1e3, color='tab:blue', lw=0.9, label='master y_m')
         col[0].plot(t, s.position()[w] * 1e3, color='tab:orange', lw=0.9, label='slave y_s')
-        col[0].axhline(view.wall_position * 1e3, color='k', ls=':', lw=0.8,
-                       label='soft wall')
+        ys = np.concatenate([m.position()[w], s.position()[w]]) * 1e3
+        if ys.size and ys.max() > view.wall_position * 1e3 - 5.0:
+            col[0].axhline(view.wall_position * 1e3, color='k', ls=':', lw=0.8,
+                           label='soft wall')
         col[0].legend(loc='lower left', fontsize=7, frameon=False, ncol=3)
         if m.force is not None:
             col[1].plot(t, m.force[w], color='tab:blue', lw=0.7, label='hand F_h (master)')

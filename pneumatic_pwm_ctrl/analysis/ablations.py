@@ -1,0 +1,170 @@
+"""
+Ablations: plant and law variants that isolate why a comparison does or does not hold.
+
+Each variant is a set of parameter-group overrides (ROS-parameter groups of
+core.scenarios) and optionally a *patch*, a substitute for a core class inside one
+worker process, for the one effect no parameter reaches:
+
+* ``disturbance``: an unmodelled force on the piston, band-limited white noise
+  (2nd-order Butterworth, ``DISTURBANCE_CUTOFF_HZ``) of ``DISTURBANCE_RMS_N`` RMS, held
+  per sample; the load cell does not see it (a rail or seal force, not a hand).
+* ``load_in_loadcell``: the pulley weight of E6 (load_mass g) also appears in the load
+  cell reading, as if the cord pulled through the load cell; the force-balance y''
+  estimate then includes it.
+
+None of these changes the plant defaults: they are measurements of sensitivity,
+reported beside the default results, never substituted for them.
+"""
+
+from contextlib import contextmanager
+
+import numpy as np
+
+from ..core import experiment as core_experiment
+from ..core.plant import GRAVITY, PneumaticPlant
+from ..core.signals import Butterworth2
+
+DISTURBANCE_RMS_N = 0.3
+DISTURBANCE_CUTOFF_HZ = 20.0
+NOISE_OFF = {'position_noise': 0.0, 'pressure_noise': 0.0, 'force_noise': 0.0}
+NOISE_X5 = {'position_noise': 1e-4, 'pressure_noise': 1500.0, 'force_noise': 0.25}
+IDEAL_VALVES = {'opening_delay': 0.0, 'closing_delay': 0.0}
+NO_FRICTION = {'coulomb_friction': 0.0, 'static_friction': 0.0}
+FRICTION_X3 = {'coulomb_friction': 3.0, 'static_friction': 4.5}
+
+
+def _plants(values):
+    """Return the same plant overrides for the single actuator and both of a pair."""
+    return {'plant': dict(values)}
+
+
+#: name -> (description, overrides, patch).  'default' is the rig as documented.
+VARIANTS = {
+    'default': ('plant defaults (core/params.py)', {}, ''),
+    'ideal_valves': ('valve delays off (1.3 ms / 0.2 ms -> 0)', _plants(IDEAL_VALVES), ''),
+    'no_friction': ('guide-rail dry friction off (F_c 1 N, F_s 1.5 N -> 0)',
+                    _plants(NO_FRICTION), ''),
+    'friction_x3': ('dry friction x3 (F_c 3 N, F_s 4.5 N)', _plants(FRICTION_X3), ''),
+    'no_noise': ('sensor noise off (LVDT, pressures, load cell)', _plants(NOISE_OFF), ''),
+    'noise_x5': ('sensor noise x5 (LVDT 100 um, pressure 1500 Pa, load cell 0.25 N)',
+                 _plants(NOISE_X5), ''),
+    'pwm_10_slots': ('PWM duty resolution 0.1 (period_slots 10: 20 ms period)',
+                     {'pwm': {'period_slots': 10}}, ''),
+    'dead_volume_x5': ('dead volume x5 (10 cm^3 per side, plant and model)',
+                       {'plant': {'dead_volume_p': 1e-5, 'dead_volume_n': 1e-5},
+                        'model': {'dead_volume_p': 1e-5, 'dead_volume_n': 1e-5}}, ''),
+    'conductance_low': ('valve conductance 4.3e-9 (datasheet low end; model keeps 5e-9)',
+                        _plants({f'conductance_{i}': 4.3e-9 for i in range(1, 5)}), ''),
+    'conductance_high': ('valve conductance 7.1e-9 (datasheet high end; model keeps 5e-9)',
+                         _plants({f'conductance_{i}': 7.1e-9 for i in range(1, 5)}), ''),
+    'disturbance': (f'unmodelled force disturbance {DISTURBANCE_RMS_N} N RMS, '
+                    f'{DISTURBANCE_CUTOFF_HZ:g} Hz band', {}, 'disturbance'),
+    'accel_differentiation': ("law side: y'' by differentiating the position (estimator."
+                              "acceleration_source 'differentiation') instead of the force "
+                              'balance', {'estimator': {'acceleration_source': 'differentiation'}},
+                              ''),
+}
+
+#: Variants also run on E4-E6 (one seed): the ones that move E4-E6 comparisons.
+SWEEP_VARIANTS = ('no_friction', 'ideal_valves', 'noise_x5', 'pwm_10_slots',
+                  'accel_differentiation')
+
+#: Variants of E6 alone (one seed; their E5 reference is the default's).
+LOAD_VARIANTS = {
+    'loadcell_sees_load': ('the load cell measures the pulley weight too (the estimator '
+                           'then sees it); plant otherwise unchanged', {}, 'load_in_loadcell'),
+}
+
+#: SC threshold variants (SC runs only; MBC results are the default's): sensitivity of
+#: the SC comparisons to the thresholds the E1 tuning chose.
+SC_VARIANTS = {
+    'sc_previous': ('SC eps 5, beta 50 m/s^2 (the core defaults before this tuning)',
+                    {'sc': {'epsilon': 5.0, 'beta': 50.0}}),
+    'sc_low_eps': ('SC eps 1, beta 70 m/s^2 (J 1.3 %; SC3 limit-cycles at rest)',
+                   {'sc': {'epsilon': 1.0, 'beta': 70.0}}),
+    'sc_high_eps': ('SC eps 20, beta 70 m/s^2 (smallest J of the scan, stage 1 alone)',
+                    {'sc': {'epsilon': 20.0, 'beta': 70.0}}),
+}
+
+#: Variants of the master force loop (E7, investigation b): ``lc_*`` on the core default
+#: (the load-cell force, e_f = -F_h - F_env), ``p_*`` on the actuator force from the
+#: chamber pressures (``force.force_source: pressures``, the law before that default).
+_P = {'force': {'force_source': 'pressures'}}
+
+
+def _with_p(groups):
+    out = {g: dict(v) for g, v in groups.items()}
+    out.setdefault('force', {}).update(_P['force'])
+    return out
+
+
+_FORCE_CHANGES = {
+    'no_noise': ('sensor noise off (both actuators)',
+                 {'master_plant': NOISE_OFF, 'slave_plant': NOISE_OFF}),
+    'ideal_valves': ('master valve delays off', {'master_plant': IDEAL_VALVES}),
+    'filter_5hz': ('force-error Butterworth 5 Hz (10 Hz)', {'force': {'filter_cutoff': 5.0}}),
+    'filter_20hz': ('force-error Butterworth 20 Hz (10 Hz)',
+                    {'force': {'filter_cutoff': 20.0}}),
+    'omega_f_150': ('w_f 150 rad/s (50): less weight on e_f"', {'force': {'omega': 150.0}}),
+    'hand_stiff': ('hand stiffness 1000 N/m (300)', {'operator': {'stiffness': 1000.0}}),
+    'wide_band': ('eps 2 N, beta 5 N (0.5, 1.7)', {'force': {'epsilon': 2.0, 'beta': 5.0}}),
+    'hand_still': ('the hand holds still (no free motion, no push)',
+                   {'operator': {'amplitude': 0.0, 'push_depth': 0.0}}),
+}
+FORCE_VARIANTS = {'default': ('core default: load-cell force, e_f = -F_h - F_env', {}, '')}
+for _k in ('no_noise', 'filter_5hz', 'filter_20hz', 'omega_f_150', 'hand_stiff', 'wide_band',
+           'hand_still'):
+    FORCE_VARIANTS[f'lc_{_k}'] = (f'load cell, {_FORCE_CHANGES[_k][0]}', _FORCE_CHANGES[_k][1],
+                                  '')
+FORCE_VARIANTS['pressures'] = ('actuator force from the pressures (force_source pressures)',
+                               dict(_P), '')
+for _k in ('no_noise', 'ideal_valves', 'filter_5hz', 'filter_20hz', 'omega_f_150',
+           'hand_stiff', 'wide_band', 'hand_still'):
+    FORCE_VARIANTS[f'p_{_k}'] = (f'pressures, {_FORCE_CHANGES[_k][0]}',
+                                 _with_p(_FORCE_CHANGES[_k][1]), '')
+
+
+class LoadInLoadCellPlant(PneumaticPlant):
+    """PneumaticPlant whose load cell also reads the pulley weight load_mass g."""
+
+    def external_force(self):
+        """Return the load-cell force plus the weight of the load on the pulley (N)."""
+        return super().external_force() + self.params.load_mass * GRAVITY
+
+
+class DisturbedPlant(PneumaticPlant):
+    """PneumaticPlant with an unmeasured band-limited random force on the piston."""
+
+    rms = DISTURBANCE_RMS_N
+    cutoff = DISTURBANCE_CUTOFF_HZ
+
+    def __init__(self, params=None, seed=0):
+        super().__init__(params, seed)
+        self._drng = np.random.default_rng(10_000 + seed)
+        fs = 500.0
+        self._filt = Butterworth2(self.cutoff, fs)
+        self._filt.reset(0.0)
+        # white-noise std giving ``rms`` after the filter (noise bandwidth ~ 1.11 fc)
+        self._gain = self.rms / np.sqrt(1.11 * self.cutoff / (fs / 2))
+
+    def advance(self, t_end, f_ext=0.0):
+        """Integrate to t_end with the disturbance added; the load cell reads f_ext."""
+        d = self._filt(self._gain * self._drng.standard_normal())
+        super().advance(t_end, f_ext + d)
+        self._f_ext = f_ext
+
+
+@contextmanager
+def patched(patch):
+    """Substitute the core runner's plant or force law for the duration of a run."""
+    if not patch:
+        yield
+        return
+    name, replacement = {'disturbance': ('PneumaticPlant', DisturbedPlant),
+                         'load_in_loadcell': ('PneumaticPlant', LoadInLoadCellPlant)}[patch]
+    original = getattr(core_experiment, name)
+    setattr(core_experiment, name, replacement)
+    try:
+        yield
+    finally:
+        setattr(core_experiment, name, original)
