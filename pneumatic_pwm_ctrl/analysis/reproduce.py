@@ -84,6 +84,32 @@ def find_sc_params(path=None):
     return {}, 'core defaults (core/params.py SCParams)'
 
 
+def _shown_args(argv):
+    """Return argv without the hidden development options (and their values)."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+            continue
+        if a in ('--save-results', '--load-results'):
+            skip = True
+            continue
+        if a.startswith(('--save-results=', '--load-results=')):
+            continue
+        out.append(a)
+    return out
+
+
+def _children_cpu():
+    """Return the CPU seconds (user + system) of the finished worker processes."""
+    try:
+        import resource
+        ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return ru.ru_utime + ru.ru_stime
+    except (ImportError, OSError):
+        return float('nan')
+
+
 def _load():
     """Return the 1-minute load average of the machine as text ('' if unknown)."""
     try:
@@ -197,14 +223,14 @@ def main(argv=None):
     load0 = _load()
     if args.load_results:
         with open(args.load_results, 'rb') as fh:
-            results, wall = pickle.load(fh)
+            results, wall, load = pickle.load(fh)
     else:
         jobs = build_jobs(plan, sc_overrides)
         results, wall = run_jobs(jobs, args.jobs, args.quiet)
+        load = f'{load0} at the start, {_load()} at the end; {_children_cpu():.0f} s CPU'
         if args.save_results:
             with open(args.save_results, 'wb') as fh:
-                pickle.dump((results, wall), fh)
-    load = f'{load0} at the start, {_load()} at the end' if not args.load_results else ''
+                pickle.dump((results, wall, load), fh)
     for v in tuple(SC_VARIANTS) + tuple(LOAD_VARIANTS):
         results.fallback[v] = 'default'
     from . import writeup
@@ -217,8 +243,8 @@ def main(argv=None):
         sc_source=sc_source, run_wall_s=wall, commit=git_commit(),
         date=datetime.datetime.now().strftime('%Y-%m-%d %H:%M'),
         load=load, workers=args.jobs or min(2, os.cpu_count() or 1),
-        command=' '.join(['pneumatic_reproduce']
-                         + (argv if argv is not None else sys.argv[1:])))
+        command=' '.join(['pneumatic_reproduce'] + _shown_args(
+            argv if argv is not None else sys.argv[1:])))
     summary = writeup.write_all(ctx)
     if not args.quiet:
         print(f'[reproduce] wrote {os.path.join(out, "reproduction.md")} and '

@@ -244,13 +244,16 @@ def from_bag(path):
     else:
         kind = 'position'
     flat = flat_parameters(bag.parameters)
+    # offline bags store 'controller'; a recorded graph the position law as 'law'
+    controller = flat.get('controller', flat.get('/actuator/position_controller.law',
+                                                 flat.get('/slave/position_controller.law', '')))
     view = RunView(str(path), kind, acts, flat, scenario=str(flat.get('scenario', '')),
-                   controller=str(flat.get('controller', '')), seed=flat.get('seed'),
+                   controller=str(controller), seed=flat.get('seed'),
                    truncated=bag.truncated, message=bag.message,
                    interrupted=bool(flat.get('interrupted', False)))
     if isinstance(flat.get('wall_s'), (int, float)):
         view.wall_s = float(flat['wall_s'])
-    wp = flat.get('slave_plant.wall_position')
+    wp = flat.get('slave_plant.wall_position', flat.get('/slave/plant_sim.plant.wall_position'))
     if isinstance(wp, (int, float)):
         view.wall_position = float(wp)
     main = view.main

@@ -17,6 +17,7 @@ from . import forceloop, paper, plots, sctune, sensing
 from .ablations import DISTURBANCE_RMS_N, FORCE_VARIANTS, LOAD_VARIANTS, SC_VARIANTS, VARIANTS
 from .plan import MBC, POSITION_CONTROLLERS, SINE_AMPLITUDE, TRACE_E5_FREQ
 from ..core.params import ModelParams
+from ..core.scenarios import SCENARIOS
 
 VARIANT_TEXT = {k: v[0] for k, v in VARIANTS.items()}
 VARIANT_TEXT.update({k: v[0] for k, v in SC_VARIANTS.items()})
@@ -449,9 +450,11 @@ def section_ablations(ctx, R, figs):
                     + [('Y' if ctx.verdicts[v][c][0] else '.') if c in ctx.verdicts[v]
                        else '' for c in cids])
     out += table(['variant'] + cids, rows)
+    own = [v for v in variants if v not in LOAD_VARIANTS]   # variants with E1-E3 runs
+    plant = [v for v in own if v not in SC_VARIANTS]         # ... and E7 runs
     for exp, metric, label, nd in ABLATION_METRICS:
         rows = []
-        for v in ['default'] + variants:
+        for v in ['default'] + own:
             if not R.has(exp, 'SC3', v):
                 continue
             rows.append([f'`{v}`'] + [f(R.m(exp, c, metric, variant=v), nd)
@@ -459,7 +462,7 @@ def section_ablations(ctx, R, figs):
         out += [f'{label}:', '']
         out += table(['variant'] + list(POSITION_CONTROLLERS), rows)
     rows = []
-    for v in ['default'] + [x for x in variants if R.has('E7', 'MBC7', x)]:
+    for v in ['default'] + [x for x in plant if R.has('E7', 'MBC7', x)]:
         rows.append([f'`{v}`'] + [f(R.m('E7', c, k, variant=v), nd) for c in MBC
                                   for k, nd in (('master_switches', 0), ('slave_switches', 0),
                                                 ('position_rms_mm', 3))])
@@ -978,13 +981,23 @@ def write_all(ctx):
              '--quick` (E1, E3, E7).', '',
              'The plant is the one of core/params.py with its documented defaults (dry '
              'friction F_c 1 N / F_s 1.5 N, valve delays 1.3 / 0.2 ms, LVDT noise 20 um, '
-             "pressure noise 300 Pa, load-cell noise 0.05 N, y'' from the force balance); "
-             'scenario timings the paper does not give are the ASSUMPTIONs of '
-             'core/scenarios.py. Metrics use the true position (as `pneumatic_experiment`). '
-             'Numbers are means over the seeds.', '',
+             "pressure noise 300 Pa, load-cell noise 0.05 N, y'' from the force balance, "
+             'master force law on the load cell); scenario timings the paper does not give '
+             'are the ASSUMPTIONs of core/scenarios.py (table below). Metrics use the true '
+             'position (as `pneumatic_experiment`). Numbers are means over the seeds.', '',
              f'**{n_hold} of {len(summary["comparisons"])} comparisons hold.**', '',
              '## Comparisons C1-C16', '']
+    counts = []
+    for v in ctx.verdicts:
+        if v == 'default' or len(ctx.verdicts[v]) < len(summary['comparisons']):
+            continue
+        counts.append((sum(1 for x in ctx.verdicts[v].values() if x[0]), v))
+    if counts:
+        lines += ['Under the ablations that re-judge all 16 (see the end): ' + ', '.join(
+            f'`{v}` {k}/16' for k, v in sorted(counts, reverse=True)) + '.', '']
     lines += section_summary(ctx)
+    lines += table(['scenario', 'as simulated (core/scenarios.py)'],
+                   [[k, SCENARIOS[k].description] for k in ctx.plan.experiments])
     lines += ['Rules (analysis/comparisons.py): "A > B" means A >= 1.05 B (5 % margin); '
               '"within a few %" means (max - min) / mean <= 7 % (the paper\'s own Table IX '
               'spread is 6.6 %); "close" overshoots differ by <= 0.5 mm; "nearly unchanged" '
