@@ -56,8 +56,10 @@ may be lost); realtime sample topics RELIABLE, KEEP_LAST 10.
   `lockstep_peers` reported ready. Before sample 0 the owner waits for the nodes of
   `wait_for_nodes` and matched endpoints, then `startup_delay`. Every plant stops
   after `duration` (the offline runner's sample count).
-* **realtime**: plant_sim steps on a wall timer at the sample rate with the latest
-  valve command and force, stamps with the node clock, and counts late timer ticks,
+* **realtime**: plant_sim waits for its graph like the lockstep owner, then steps
+  on a wall timer at the sample rate with the latest valve command and force,
+  stamps with the node clock, and counts late ticks (> 1.5 samples after the
+  previous one), skipped ticks (extra samples advanced to stay on the wall clock),
   missed samples (no fresh valve_command since the previous tick) and the
   sensor-to-valve latency (/diagnostics); controllers compute on every joint_states
   with the latest other inputs and never wait.

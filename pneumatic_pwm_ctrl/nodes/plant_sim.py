@@ -23,8 +23,10 @@ graph and its own endpoints are matched, then ``startup_delay``.  Every plant
 stops after ``duration`` (the sample count of the offline runner).
 
 Realtime: a wall timer at the sample rate steps the plant with the latest valve
-command and force; late timer ticks, missed samples (no fresh valve_command since
-the previous tick) and the sensor-to-valve latency are reported on /diagnostics.
+command and force, after the same startup wait.  Reported on /diagnostics: late
+ticks (more than 1.5 samples after the previous tick), skipped ticks (samples the
+plant advanced beyond one per tick to stay on the wall clock), missed samples (no
+fresh valve_command since the previous tick) and the sensor-to-valve latency.
 """
 
 from collections import deque
@@ -311,18 +313,20 @@ class PlantSim(Node, NodeBase):
         now = time.monotonic_ns()
         dt_ns = self.clock.dt_ns
         if self._t0 is None:
-            self._t0 = now
+            # The sample grid is offset half a sample before the first tick, so timer
+            # jitter below dt/2 never moves a tick into another sample.
+            self._t0 = now - dt_ns // 2
+            self._prev_tick = now
             self._run_started = time.monotonic()
             self._stamp_and_publish(now)
             return
+        if now - self._prev_tick > dt_ns + dt_ns // 2:
+            self.counters['late_ticks'] += 1      # more than 1.5 samples since the last
+        self._prev_tick = now
         due = (now - self._t0) // dt_ns
         steps = due - self.k
         if steps <= 0:
             return
-        # Tick k+1 is due at t0 + (k+1) dt: later than half a sample is a late tick,
-        # and every further sample it covers is a missed tick.
-        if now - (self._t0 + (self.k + 1) * dt_ns) > dt_ns // 2:
-            self.counters['late_ticks'] += 1
         if steps > 1:
             self.counters['skipped_ticks'] += steps - 1
         if not self._fresh:
