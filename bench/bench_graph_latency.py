@@ -8,7 +8,8 @@ bag recorder included) for S wall seconds (default 60). plant_sim measures, per
 sample, the time from publishing the sensors to receiving the valve_command that
 answers them (the n-th valve_command answers the n-th sample), and counts late
 timer ticks and missed samples (a tick with no fresh valve_command since the
-previous one, so the plant ran on a stale command); its last /diagnostics message
+previous one, so the plant ran on a stale command); a match older than 10 samples
+counts as a lost message and resyncs (latency_resyncs); its last /diagnostics message
 in the bag holds the figures. Prints p50 / p99 / max latency and the shares.
 """
 
@@ -57,6 +58,7 @@ def one_run(seconds, from_source):
         'late_tick_share': int(d['late_ticks']) / samples,
         'skipped_tick_share': int(d['skipped_ticks']) / samples,
         'missed_sample_share': int(d['missed_samples']) / samples,
+        'latency_resyncs': int(d.get('latency_resyncs', 0)),
     }
 
 

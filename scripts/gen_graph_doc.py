@@ -35,7 +35,7 @@ Topic names are relative (so `__ns` and remapping work) except `/clock`,
 (docs/INTERFACES.md gives the fields).
 
 QoS: lockstep sample topics are RELIABLE, KEEP_ALL, VOLATILE (nothing of a sample
-may be lost); realtime sample topics RELIABLE, KEEP_LAST 10.
+may be lost); realtime sample topics RELIABLE, KEEP_LAST 50.
 
 ## Time
 
@@ -61,7 +61,9 @@ may be lost); realtime sample topics RELIABLE, KEEP_LAST 10.
   stamps with the node clock, and counts late ticks (> 1.5 samples after the
   previous one), skipped ticks (extra samples advanced to stay on the wall clock),
   missed samples (no fresh valve_command since the previous tick) and the
-  sensor-to-valve latency (/diagnostics); controllers compute on every joint_states
+  sensor-to-valve latency (the n-th valve_command answers the n-th sample; a match
+  older than 10 samples counts as a loss and resyncs: `latency_resyncs`)
+  (/diagnostics); controllers compute on every joint_states
   with the latest other inputs and never wait.
 
 Every node publishes `/diagnostics` at 1 Hz (steady clock) with its counters

@@ -24,9 +24,9 @@ def lockstep_qos():
 
 
 def realtime_qos():
-    """Return RELIABLE, KEEP_LAST 10: the latest value matters, old ones may go."""
+    """Return RELIABLE, KEEP_LAST 50: the latest value matters, old ones may go."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                       reliability=ReliabilityPolicy.RELIABLE)
 
 

@@ -41,6 +41,8 @@ from .params import NodeParams
 from ..core.plant import PneumaticPlant
 
 LATENCY_BUFFER = 1 << 16
+#: A valve_command matched to a sample older than this many samples means a loss.
+RESYNC_SAMPLES = 10
 
 
 def _update_live(plant, new):
@@ -202,6 +204,12 @@ class PlantSim(Node, NodeBase):
                 self._lat_offset = published - 1
             n = self._n_cmd + self._lat_offset
             self._n_cmd += 1
+            if published - 1 - n > RESYNC_SAMPLES:
+                # Older than RESYNC_SAMPLES: a command or sample was lost on the way
+                # (keep-last queues); map this command to the newest sample again.
+                self._lat_offset += published - 1 - n
+                n = published - 1
+                self.counters.inc('latency_resyncs')
             if n < published:
                 i = self._n_lat % LATENCY_BUFFER
                 self._lat[i] = (time.monotonic_ns() - self._pub_wall[n % LATENCY_BUFFER]) * 1e-9
