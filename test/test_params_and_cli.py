@@ -69,7 +69,8 @@ def test_json_output_has_the_documented_keys():
 @pytest.mark.parametrize('args,word', [
     (('--scenario', 'E9'), 'unknown scenario'), (('--controller', 'PID'), 'invalid choice'),
     (('--duration', '-1'), 'duration'), (('--params', '/nonexistent.yaml'), 'no such file'),
-    (('--scenario', 'E7', '--controller', 'SC3'), 'teleoperation')])
+    (('--scenario', 'E7', '--controller', 'SC3'), 'teleoperation'),
+    (('--scenario', 'E7', '--duration', '5'), 'too short')])
 def test_bad_arguments_get_one_line_and_status_2(args, word):
     """Every mistake: exit status 2 and a single stderr line that names it."""
     res = cli(*args)

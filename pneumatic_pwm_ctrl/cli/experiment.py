@@ -19,6 +19,7 @@ import time
 from ..core.experiment import run
 from ..core.params import ParameterError
 from ..core.scenarios import load_scenario, read_param_yaml, SCENARIOS, split_groups
+from ..core.teleop import OperatorIntent
 
 CONTROLLERS = ('MBC3', 'MBC5', 'MBC7', 'MBC9', 'SC3', 'SC7')
 JSON_KEYS = ('rms_mm', 'rms_percent', 'tnss_hz', 'total_switches', 'overshoot_mm',
@@ -99,6 +100,8 @@ def main(argv=None):
         if scenario.kind == 'teleop' and args.controller not in ('MBC3', 'MBC7'):
             raise ParameterError(f'{scenario.name} is a teleoperation scenario: '
                                  f'--controller MBC3 or MBC7')
+        if scenario.kind == 'teleop':
+            OperatorIntent(scenario.build('operator'), scenario.duration)
         if args.bag and os.path.exists(args.bag):
             raise ParameterError(f'--bag {args.bag}: already exists, choose a new directory')
     except (ParameterError, ValueError, OSError) as exc:

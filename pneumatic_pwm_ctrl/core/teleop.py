@@ -26,7 +26,10 @@ class OperatorIntent:
         self.block = duration / self.p.repeats
         self.free = self.block - self.p.push_duration - 0.5
         if self.free <= 0:
-            raise ValueError('operator: the run is too short for the push duration')
+            raise ValueError(
+                f'a {duration:g} s run is too short for operator.repeats = {self.p.repeats} '
+                f'blocks of operator.push_duration = {self.p.push_duration:g} s + 0.5 s rest '
+                f'+ free motion: use >= {self.p.repeats * (self.p.push_duration + 1.0):g} s')
 
     def sample(self, t):
         """Return (x_i, x_i') at time t."""
