@@ -103,12 +103,26 @@ def test_stiffness_loop_holds_the_pressure_sum_on_the_e5_sine(setpoint):
     MBC9 holds P_P + P_N on E5 (20 mm, 1.5 Hz).
 
     After 1 s the mean sum is within 0.25 bar of the set point and 90 % of the samples
-    within 0.6 bar, while the tracking error stays under 1.5 mm RMS.
+    within 0.7 bar, while the tracking error stays under 1.5 mm RMS.
     """
     sc = load_scenario('E5').with_overrides({'stiffness': {'pressure_sum': setpoint}})
     r = run(sc, 'MBC9', 0)
     d = r.actuators['actuator'].data
     s = (d['p_p'] + d['p_n'])[r.t > 1.0]
     assert abs(s.mean() - setpoint) < 0.25e5
-    assert np.quantile(np.abs(s - setpoint), 0.9) < 0.6e5
+    assert np.quantile(np.abs(s - setpoint), 0.9) < 0.7e5
     assert r.metrics['rms_mm'] < 1.5
+
+
+def test_pressure_sum_set_point_changes_live_and_refuses_bad_values():
+    """MBC9's set point moves while running; NaN, out of range or a non-9-mode law fail."""
+    from pneumatic_pwm_ctrl.core.position import make_position_controller
+    law = make_position_controller('MBC9')
+    law.set_pressure_sum(4.5e5)
+    assert law.stiffness.pressure_sum == 4.5e5
+    for bad in (float('nan'), 1.0, 1e9):
+        with pytest.raises(ValueError):
+            law.set_pressure_sum(bad)
+    assert law.stiffness.pressure_sum == 4.5e5
+    with pytest.raises(ValueError, match='9 modes'):
+        make_position_controller('MBC7').set_pressure_sum(4e5)

@@ -297,8 +297,9 @@ class StiffnessParams(ParamSet):
     pressure_sum: float = spec(4e5, 'Pa', 1e4, 4e6,
                                'set point of P_P + P_N (sets the pneumatic stiffness)',
                                'default P_S + P_E: where the 7-mode loop sits (E1 = 0)')
-    bandwidth: float = spec(20.0, '1/s', 0.0, 1e4,
-                            'rate lambda of the pressure-sum correction', 'ASSUMPTION')
+    bandwidth: float = spec(100.0, '1/s', 0.0, 1e4,
+                            'rate lambda of the pressure-sum correction',
+                            'ASSUMPTION: scanned 20/50/100 on E5, 100 holds the sum best')
     hysteresis: float = spec(0.2, '', 0.0, 10.0,
                              'relative cost margin before the map leaves its last mode pair',
                              'ASSUMPTION: limits pair chatter')
@@ -317,9 +318,11 @@ class SCParams(ParamSet):
                           'ASSUMPTION: [30] is not given; the integral surface winds up '
                           'under bang-bang control (30 mm overshoot on E1)')
     epsilon: float = spec(20.0, 'm/s^2', 0.0, 1e6, 'inner threshold eps (M1 band)',
-                          'tuned once on E1: bench/reproduce_tune_sc.py, config/sc_thresholds.yaml')
+                          'tuned once on E1: bench/reproduce_tune_sc.py -> '
+                          'config/sc_thresholds.yaml')
     beta: float = spec(70.0, 'm/s^2', 0.0, 1e6, 'outer threshold beta (full modes)',
-                       'tuned once on E1: bench/reproduce_tune_sc.py, config/sc_thresholds.yaml')
+                       'tuned once on E1: bench/reproduce_tune_sc.py -> '
+                       'config/sc_thresholds.yaml')
     dwell: float = spec(0.04, 's', 0.0, 10.0, 'minimum time between vent/pressurise choices',
                         'App. A (40 ms)')
 

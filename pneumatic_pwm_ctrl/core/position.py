@@ -96,7 +96,8 @@ class MBCController:
         """Change the 9-mode pressure-sum set point (Pa) while running."""
         if self.stiffness is None:
             raise ValueError('the pressure-sum set point needs 9 modes (MBC9)')
-        if not 1e4 <= pressure_sum <= 4e6:
+        pressure_sum = float(pressure_sum)
+        if not 1e4 <= pressure_sum <= 4e6:     # also refuses NaN
             raise ValueError(f'pressure sum {pressure_sum} Pa outside [1e4, 4e6] Pa')
         self.stiffness.pressure_sum = pressure_sum
 

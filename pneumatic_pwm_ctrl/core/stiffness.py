@@ -37,7 +37,7 @@ def pressure_sum_for_stiffness(model, stiffness, y=0.0):
 class StiffnessMapping:
     """Pick the two-mode duty of the nine modes that also steers P_P + P_N."""
 
-    def __init__(self, model, pressure_sum=4e5, bandwidth=20.0, hysteresis=0.2):
+    def __init__(self, model, pressure_sum=4e5, bandwidth=100.0, hysteresis=0.2):
         self.model = model
         self.pressure_sum = pressure_sum
         self.bandwidth = bandwidth

@@ -5,7 +5,9 @@ Inputs: joint_states, pressure_p, pressure_n, load_cell and reference (all stamp
 t_k); output: duty_cycle (d_1..d_9) and controller_state [u, s, f, b6, b7, profile].
 Lockstep: computes once all inputs of sample k are in; realtime: on every
 joint_states with the latest other inputs.  Gains (mbc.*, sc.*, model.*) change
-live without resetting the law's state.
+live without resetting the law's state.  MBC9 (9-mode stiffness holding) takes its
+pressure-sum set point from ``stiffness.pressure_sum`` or the topic
+``stiffness_setpoint`` (sensor_msgs/FluidPressure, Pa; other laws reject it).
 """
 
 from rclpy.node import Node
@@ -54,6 +56,19 @@ class PositionController(Node, NodeBase):
         self.publish_state = self.p['publish_state']
         self.inputs = ActuatorInputs(self, qos, JointTrajectory, 'reference', parse_trajectory,
                                      self._on_sample, mode == 'lockstep')
+        from sensor_msgs.msg import FluidPressure
+        self.create_subscription(FluidPressure, 'stiffness_setpoint', self._on_setpoint, 10)
+
+    def _on_setpoint(self, msg):
+        """Take a new P_P + P_N set point (Pa) for MBC9; reject bad values or laws."""
+        value = msg.fluid_pressure
+        if self.law.__class__.__name__ != 'MBCController' or self.law.stiffness is None:
+            self.reject(f'stiffness_setpoint needs law MBC9, this node runs {self.law_name}')
+            return
+        try:
+            self.law.set_pressure_sum(float(value))
+        except (TypeError, ValueError) as exc:
+            self.reject(f'stiffness_setpoint {value!r}: {exc}')
 
     def _on_params(self, group, new):
         """Swap in new gains; the law's integrator, filters and profile stay."""
@@ -67,6 +82,10 @@ class PositionController(Node, NodeBase):
                 law.params = new
                 law.surface.w = new.omega
                 law.selector.dwell = new.dwell
+        elif group == 'stiffness' and getattr(law, 'stiffness', None) is not None:
+            law.set_pressure_sum(new.pressure_sum)
+            law.stiffness.bandwidth = new.bandwidth
+            law.stiffness.hysteresis = new.hysteresis
         elif group == 'model':
             model = ActuatorModel(new)
             law.surface.model = model

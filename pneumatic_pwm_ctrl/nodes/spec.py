@@ -122,6 +122,7 @@ NODES = {
             Topic('pressure_n', FP, 'sub', SAMPLE),
             Topic('load_cell', WS, 'sub', SAMPLE),
             Topic('reference', JT, 'sub', SAMPLE),
+            Topic('stiffness_setpoint', FP, 'sub', 'on change (MBC9: P_P + P_N set point, Pa)'),
             Topic('duty_cycle', F64, 'pub', SAMPLE),
             Topic('controller_state', F64, 'pub', SAMPLE, 'publish_state'),
             DIAG_TOPIC,
