@@ -116,8 +116,8 @@
     estimator:
       # Butterworth cutoff of the differentiated position; Hz [1, 240]. Source: ASSUMPTION: 6x the 10 Hz loop bandwidth (w_p = 60 rad/s); 40 Hz and below give a 15 Hz limit cycle (bench/estimator_scan.py)
       velocity_cutoff: 60.0
-      # 'differentiation' (second difference of the filtered position) or 'force_balance' (pressures and load cell);. Source: MODEL.md s.6; the paper describes only numerical differentiation; the force balance misses unmeasured loads (E6 pulley weight: 5 mm offset) and makes the simulated rig switch 3-10x less than the paper (docs/reproduction.md)
-      acceleration_source: 'differentiation'
+      # 'force_balance' (pressures and load cell) or 'differentiation' (second difference of the filtered position);. Source: MODEL.md s.6. The force balance is 7x less noisy but misses unmeasured loads (E6 pulley weight: 5 mm offset); differentiation switches like the paper (docs/reproduction.md, ablation accel_differentiation)
+      acceleration_source: 'force_balance'
       # Butterworth cutoff of the acceleration estimate; 0 = unfiltered (the force balance needs none: pressure noise gives ~0.1 m/s^2); Hz [0, 240]. Source: ASSUMPTION: filter lag below 60 Hz destabilises
       acceleration_cutoff: 0.0
     mbc:
@@ -143,7 +143,7 @@
       # true: the MBC surface (d/dt + w)^3 int(e) of eq. (11); false: s = e" + 2 w e' + w^2 e (ref. [30] style, no windup);. Source: ASSUMPTION: [30] is not given; the integral surface winds up under bang-bang control (30 mm overshoot on E1)
       integral: false
       # inner threshold eps (M1 band); m/s^2 [0, 1e+06]. Source: tuned once on E1: bench/reproduce_tune_sc.py -> config/sc_thresholds.yaml
-      epsilon: 20.0
+      epsilon: 3.0
       # outer threshold beta (full modes); m/s^2 [0, 1e+06]. Source: tuned once on E1: bench/reproduce_tune_sc.py -> config/sc_thresholds.yaml
       beta: 70.0
       # minimum time between vent/pressurise choices; s [0, 10]. Source: App. A (40 ms)

@@ -39,6 +39,6 @@
     mbc.beta_gm: 1.1
     mbc.eta: 100.0
     # SC baselines: thresholds tuned once on E1 (docs/reproduction.md).
-    sc.epsilon: 5.0               # m/s^2
-    sc.beta: 50.0                 # m/s^2
+    sc.epsilon: 3.0               # m/s^2, tuned once on E1: config/sc_thresholds.yaml
+    sc.beta: 70.0                 # m/s^2, tuned once on E1: config/sc_thresholds.yaml
     sc.dwell: 0.04                # s

@@ -236,14 +236,14 @@ class EstimatorParams(ParamSet):
                                   'ASSUMPTION: 6x the 10 Hz loop bandwidth (w_p = 60 rad/s); '
                                   '40 Hz and below give a 15 Hz limit cycle (bench/'
                                   'estimator_scan.py)')
-    acceleration_source: str = spec('differentiation', '', 0, 0,
+    acceleration_source: str = spec('force_balance', '', 0, 0,
+                                    "'force_balance' (pressures and load cell) or "
                                     "'differentiation' (second difference of the filtered "
-                                    "position) or 'force_balance' (pressures and load cell)",
-                                    'MODEL.md s.6; the paper describes only numerical '
-                                    'differentiation; the force balance misses unmeasured '
-                                    'loads (E6 pulley weight: 5 mm offset) and makes the '
-                                    'simulated rig switch 3-10x less than the paper '
-                                    '(docs/reproduction.md)')
+                                    "position)",
+                                    'MODEL.md s.6. The force balance is 7x less noisy but '
+                                    'misses unmeasured loads (E6 pulley weight: 5 mm '
+                                    'offset); differentiation switches like the paper '
+                                    '(docs/reproduction.md, ablation accel_differentiation)')
     acceleration_cutoff: float = spec(0.0, 'Hz', 0.0, 240.0,
                                       'Butterworth cutoff of the acceleration estimate; 0 = '
                                       'unfiltered (the force balance needs none: pressure '
@@ -317,7 +317,7 @@ class SCParams(ParamSet):
                           's = e" + 2 w e\' + w^2 e (ref. [30] style, no windup)',
                           'ASSUMPTION: [30] is not given; the integral surface winds up '
                           'under bang-bang control (30 mm overshoot on E1)')
-    epsilon: float = spec(20.0, 'm/s^2', 0.0, 1e6, 'inner threshold eps (M1 band)',
+    epsilon: float = spec(3.0, 'm/s^2', 0.0, 1e6, 'inner threshold eps (M1 band)',
                           'tuned once on E1: bench/reproduce_tune_sc.py -> '
                           'config/sc_thresholds.yaml')
     beta: float = spec(70.0, 'm/s^2', 0.0, 1e6, 'outer threshold beta (full modes)',
