@@ -34,8 +34,9 @@ Topic names are relative (so `__ns` and remapping work) except `/clock`,
 `/diagnostics` and `/parameter_events`. Messages are from common_interfaces only
 (docs/INTERFACES.md gives the fields).
 
-QoS: lockstep sample topics are RELIABLE, KEEP_ALL, VOLATILE (nothing of a sample
-may be lost); realtime sample topics RELIABLE, KEEP_LAST 50.
+QoS: lockstep sample topics are RELIABLE, KEEP_LAST 1000, TRANSIENT_LOCAL (nothing of
+a sample may be lost; one sample per topic is in flight, and a subscriber matched late
+gets what it missed); realtime sample topics RELIABLE, KEEP_LAST 50, VOLATILE.
 
 ## Time
 

@@ -17,10 +17,18 @@ NS_PER_S = 1_000_000_000
 
 
 def lockstep_qos():
-    """Return RELIABLE, KEEP_ALL, VOLATILE: nothing of a lockstep sample may be dropped."""
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
-                      reliability=ReliabilityPolicy.RELIABLE)
+    """
+    Return RELIABLE, KEEP_LAST 1000, TRANSIENT_LOCAL for the lockstep sample topics.
+
+    Nothing of a lockstep sample may be dropped.  At most one sample per topic is in
+    flight (the clock waits for the whole chain), so a deep KEEP_LAST history is
+    lossless and bounded; TRANSIENT_LOCAL hands a subscriber whose discovery finished
+    late (a loaded machine) the samples it missed, instead of deadlocking at t = 0.
+    """
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def realtime_qos():
