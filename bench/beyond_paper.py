@@ -122,12 +122,14 @@ def main():
               '| configuration | set point (bar) | pressure sum (bar) | std (bar) | '
               'K pneumatic (N/m) | F / peak dy (N/m) | peak dy (mm) | TNSS (Hz) |',
               '|---|---|---|---|---|---|---|---|']
-    lines += ['| ' + ' | '.join(row) + ' |' for row in stiffness_rows()]
-    lines += ['', 'The closed-loop F / dy is set by the position loop (it is several times '
-              'the pneumatic K); the pressure-sum set point moves K as '
-              'K = k (A_P^2 P_P / V_P + A_N^2 P_N / V_N) predicts. Without the carry the '
-              'M8/M9 duties needed at rest round to zero and the sum stays where it is '
-              '(set point 5 bar, sum 4 bar).', '',
+    rows = stiffness_rows()
+    lines += ['| ' + ' | '.join(row) + ' |' for row in rows]
+    held = [abs(float(r[2]) - float(r[1])) for r in rows if r[1] != '-']
+    lines += ['', f'At rest the 9-mode map holds the pressure sum within {max(held):.2f} bar '
+              'of its set point in every row, and the set point moves the pneumatic '
+              'stiffness as K = k (A_P^2 P_P / V_P + A_N^2 P_N / V_N) predicts. The '
+              'closed-loop F / dy is set mostly by the position loop (it is several times '
+              'the pneumatic K) and does not follow K monotonically.', '',
               f'Wall time {time.perf_counter() - t0:.0f} s.', '']
     with open(args.out, 'w') as fh:
         fh.write('\n'.join(lines))
