@@ -154,3 +154,17 @@ def test_model_and_plant_share_the_pneumatic_spring():
     assert abs(p.x[0]) == pytest.approx(1.0 / stiffness, rel=0.05)
     assert 1000 < stiffness < 2000
     assert math.isfinite(stiffness)
+
+
+def test_update_params_keeps_the_state_and_changes_the_physics():
+    """A live parameter change keeps x and takes effect at once (viscous off: faster)."""
+    p = plant(viscous=50.0)
+    p.advance(0.05, 10.0)
+    x = p.x.copy()
+    q = plant(viscous=50.0)
+    q.advance(0.05, 10.0)
+    q.update_params(PlantParams.from_dict({**IDEAL, 'viscous': 0.0}))
+    assert np.array_equal(q.x, x)
+    p.advance(0.1, 10.0)
+    q.advance(0.1, 10.0)
+    assert q.x[1] > p.x[1]

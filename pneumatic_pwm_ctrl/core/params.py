@@ -239,7 +239,7 @@ class EstimatorParams(ParamSet):
     acceleration_source: str = spec('force_balance', '', 0, 0,
                                     "'force_balance' (pressures and load cell) or "
                                     "'differentiation' (second difference of the filtered "
-                                    "position)",
+                                    'position)',
                                     'MODEL.md s.6. The force balance is 7x less noisy but '
                                     'misses unmeasured loads (E6 pulley weight: 5 mm '
                                     'offset); differentiation switches like the paper '

@@ -189,6 +189,13 @@ class PneumaticPlant:
                                 p.force_noise])
         self._noise_block = []    # pre-drawn noise rows, consumed one per measure()
 
+    def update_params(self, params: PlantParams):
+        """Swap in new plant parameters while running; the state is kept as it is."""
+        self.params = params.validate()
+        self._p[:] = param_vector(params)
+        self._noise[:] = (params.position_noise, params.pressure_noise,
+                          params.pressure_noise, params.force_noise)
+
     @property
     def effective_valves(self):
         """Valve states U1..U4 as the air sees them (after the delays)."""

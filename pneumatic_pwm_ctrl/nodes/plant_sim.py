@@ -45,15 +45,6 @@ LATENCY_BUFFER = 1 << 16
 RESYNC_SAMPLES = 10
 
 
-def _update_live(plant, new):
-    """Apply live-safe plant parameter changes to a running PneumaticPlant."""
-    from ..core.plant import param_vector
-    plant.params = new
-    plant._p[:] = param_vector(new)
-    plant._noise[:] = (new.position_noise, new.pressure_noise, new.pressure_noise,
-                       new.force_noise)
-
-
 class PlantSim(Node, NodeBase):
     """The plant_sim node (see the module docstring for the lockstep protocol)."""
 
@@ -159,7 +150,7 @@ class PlantSim(Node, NodeBase):
 
     def _on_params(self, group, new):
         if group == 'plant':
-            _update_live(self.plant, new)
+            self.plant.update_params(new)
             var = new.pressure_noise ** 2
             self.m_pp.variance = self.m_pn.variance = var
 
