@@ -9,8 +9,8 @@ worker process, for the one effect no parameter reaches:
   (2nd-order Butterworth, ``DISTURBANCE_CUTOFF_HZ``) of ``DISTURBANCE_RMS_N`` RMS, held
   per sample; the load cell does not see it (a rail or seal force, not a hand).
 * ``load_in_loadcell``: the pulley weight of E6 (load_mass g) also appears in the load
-  cell reading, as if the cord pulled through the load cell; the force-balance y''
-  estimate then includes it.
+  cell reading, as if the cord pulled through the load cell; a force-balance y''
+  estimate then includes it (the default differentiated y'' does not use the load cell).
 
 None of these changes the plant defaults: they are measurements of sensitivity,
 reported beside the default results, never substituted for them.
@@ -21,6 +21,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..core import experiment as core_experiment
+from ..core.params import EstimatorParams, SCParams
 from ..core.plant import GRAVITY, PneumaticPlant
 from ..core.signals import Butterworth2
 
@@ -31,6 +32,13 @@ NOISE_X5 = {'position_noise': 1e-4, 'pressure_noise': 1500.0, 'force_noise': 0.2
 IDEAL_VALVES = {'opening_delay': 0.0, 'closing_delay': 0.0}
 NO_FRICTION = {'coulomb_friction': 0.0, 'static_friction': 0.0}
 FRICTION_X3 = {'coulomb_friction': 3.0, 'static_friction': 4.5}
+
+#: The law-side ablation: the acceleration source the default does not use.
+ACCEL_DEFAULT = EstimatorParams().acceleration_source
+ACCEL_OTHER = 'differentiation' if ACCEL_DEFAULT == 'force_balance' else 'force_balance'
+ACCEL_VARIANT = f'accel_{ACCEL_OTHER}'
+ACCEL_TEXT = {'force_balance': "y'' from the force balance of the pressures and the load cell",
+              'differentiation': "y'' by differentiating the Butterworth-filtered position"}
 
 
 def _plants(values):
@@ -59,32 +67,42 @@ VARIANTS = {
                          _plants({f'conductance_{i}': 7.1e-9 for i in range(1, 5)}), ''),
     'disturbance': (f'unmodelled force disturbance {DISTURBANCE_RMS_N} N RMS, '
                     f'{DISTURBANCE_CUTOFF_HZ:g} Hz band', {}, 'disturbance'),
-    'accel_differentiation': ("law side: y'' by differentiating the position (estimator."
-                              "acceleration_source 'differentiation') instead of the force "
-                              'balance', {'estimator': {'acceleration_source': 'differentiation'}},
-                              ''),
+    ACCEL_VARIANT: (f'law side: {ACCEL_TEXT[ACCEL_OTHER]} (estimator.acceleration_source '
+                    f"'{ACCEL_OTHER}') instead of the default's {ACCEL_TEXT[ACCEL_DEFAULT]}",
+                    {'estimator': {'acceleration_source': ACCEL_OTHER}}, ''),
 }
 
 #: Variants also run on E4-E6 (one seed): the ones that move E4-E6 comparisons.
-SWEEP_VARIANTS = ('no_friction', 'ideal_valves', 'noise_x5', 'pwm_10_slots',
-                  'accel_differentiation')
+SWEEP_VARIANTS = ('no_friction', 'ideal_valves', 'noise_x5', 'pwm_10_slots', ACCEL_VARIANT)
 
-#: Variants of E6 alone (one seed; their E5 reference is the default's).
-LOAD_VARIANTS = {
-    'loadcell_sees_load': ('the load cell measures the pulley weight too (the estimator '
-                           'then sees it); plant otherwise unchanged', {}, 'load_in_loadcell'),
-}
+#: Variants of E6 alone (one seed; their E5 reference is LOAD_REFERENCE's, else the
+#: default's).  Only a force-balance y'' reads the load cell, so with a differentiated
+#: default the load-cell variant also switches to the force balance.
+_LOAD_TEXT = ('the load cell measures the pulley weight too (the estimator then sees it); '
+              'plant otherwise unchanged')
+if ACCEL_DEFAULT == 'force_balance':
+    LOAD_VARIANTS = {'loadcell_sees_load': (_LOAD_TEXT, {}, 'load_in_loadcell')}
+    LOAD_REFERENCE = {}
+else:
+    LOAD_VARIANTS = {'fb_loadcell_sees_load': (
+        f"force-balance y'' (as `{ACCEL_VARIANT}`), and {_LOAD_TEXT}",
+        {'estimator': {'acceleration_source': 'force_balance'}}, 'load_in_loadcell')}
+    LOAD_REFERENCE = {'fb_loadcell_sees_load': ACCEL_VARIANT}
 
 #: SC threshold variants (SC runs only; MBC results are the default's): sensitivity of
-#: the SC comparisons to the thresholds the E1 tuning chose.
-SC_VARIANTS = {
-    'sc_previous': ('SC eps 5, beta 50 m/s^2 (the core defaults before this tuning)',
-                    {'sc': {'epsilon': 5.0, 'beta': 50.0}}),
-    'sc_low_eps': ('SC eps 1, beta 70 m/s^2 (J 1.3 %; SC3 limit-cycles at rest)',
-                   {'sc': {'epsilon': 1.0, 'beta': 70.0}}),
-    'sc_high_eps': ('SC eps 20, beta 70 m/s^2 (smallest J of the scan, stage 1 alone)',
-                    {'sc': {'epsilon': 20.0, 'beta': 70.0}}),
+#: the SC comparisons to the thresholds the E1 tuning chose.  The documented tuning
+#: (analysis/sctune.py) gave eps 3 with the force-balance y'' and eps 20 with the
+#: differentiated one (commit 84d37fb); the one equal to the core default is left out.
+_SC_CANDIDATES = {
+    'sc_eps_20': ("SC eps 20, beta 70 m/s^2 (the documented tuning with y'' from "
+                  'differentiation)', 20.0, 70.0),
+    'sc_eps_3': ("SC eps 3, beta 70 m/s^2 (the documented tuning with y'' from the force "
+                 'balance)', 3.0, 70.0),
+    'sc_low_eps': ('SC eps 1, beta 70 m/s^2', 1.0, 70.0),
 }
+SC_VARIANTS = {k: (text, {'sc': {'epsilon': e, 'beta': b}})
+               for k, (text, e, b) in _SC_CANDIDATES.items()
+               if (e, b) != (SCParams().epsilon, SCParams().beta)}
 
 #: Variants of the master force loop (E7, investigation b): ``lc_*`` on the core default
 #: (the load-cell force, e_f = -F_h - F_env), ``p_*`` on the actuator force from the

@@ -36,7 +36,7 @@ import sys
 import time
 
 from . import comparisons as cmp
-from .ablations import LOAD_VARIANTS, SC_VARIANTS
+from .ablations import LOAD_REFERENCE, LOAD_VARIANTS, SC_VARIANTS
 from .plan import build_jobs, FULL, QUICK
 from .results import run_jobs
 from ..core.params import ParameterError, SCParams
@@ -232,7 +232,7 @@ def main(argv=None):
             with open(args.save_results, 'wb') as fh:
                 pickle.dump((results, wall, load), fh)
     for v in tuple(SC_VARIANTS) + tuple(LOAD_VARIANTS):
-        results.fallback[v] = 'default'
+        results.fallback[v] = LOAD_REFERENCE.get(v, 'default')
     from . import writeup
     variants = ('default',) + plan.variants + plan.sc_variants + plan.load_variants
     verdicts = evaluate(results, plan, variants)

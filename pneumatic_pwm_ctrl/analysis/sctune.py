@@ -16,18 +16,20 @@ Criterion, in two stages, stated before looking at the comparisons:
        RMS_MBC = (RMS_MBC3 + RMS_MBC7) / 2, all RMS values seed means, J_MAX = 2 %
 
    (the paper's own four E1 RMS values lie within 3.2 %).  This alone does not pick
-   eps: J <= 2 % holds from eps 0.5 to 30 m/s^2, because the E1 RMS is made almost
-   entirely by the 4 cm step transients, which the thresholds hardly change.
+   eps: J <= 2 % holds over most of the eps grid (the report lists it), because the E1
+   RMS is made almost entirely by the 4 cm step transients, which the thresholds
+   hardly change.
 2. The rule a designer of a relay law with a dead band uses: the smallest eps whose
    SC3 does not limit-cycle at rest, i.e. whose hold-phase TNSS on E1 (the steady
    state of the Tables VII-VIII split) is at most ``LIMIT_CYCLE_HZ``.  The scan shows
-   two regimes more than a decade apart (hundreds of Hz or more below the knee, about
-   12 Hz or less above it); ``LIMIT_CYCLE_HZ`` = 50 Hz lies in that gap, so any value
-   between the two regimes gives the same eps.  Then beta: the smallest J at that
+   two regimes more than a decade apart (hundreds of Hz below the knee, a few Hz or
+   less above it; the report's per-eps table); ``LIMIT_CYCLE_HZ`` = 50 Hz lies in that
+   gap, so any value between the two regimes gives the same eps.  Then beta: the smallest J at that
    eps (ties: the smaller beta).
 
 Nothing relative to MBC's switching enters the choice.  The report shows J and the SC
-switching for the whole grid, and the comparisons under the previous defaults.
+switching for the whole grid, and the comparisons under other thresholds (the ``sc_*``
+ablations).
 """
 
 import itertools
