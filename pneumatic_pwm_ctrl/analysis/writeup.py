@@ -1170,6 +1170,27 @@ def _json_safe(v):
     return v
 
 
+def section_beyond_paper(out):
+    """
+    Return the beyond-the-paper section: ``beyond_paper.md`` of the output directory.
+
+    That file is written by ``bench/beyond_paper.py`` (delay-aware PWM, error-carrying
+    quantisation, 9-mode stiffness against plain MBC7); its headings move one level down.
+    Nothing when the file is absent (e.g. --quick into a scratch directory).
+    """
+    path = os.path.join(out, 'beyond_paper.md')
+    if not os.path.isfile(path):
+        return []
+    with open(path) as fh:
+        body = fh.read().splitlines()
+    out_lines = ['## Beyond the paper: options measured against plain MBC7', '']
+    for line in body:
+        if line.startswith('# '):
+            continue
+        out_lines.append('#' + line if line.startswith('##') else line)
+    return out_lines + ['']
+
+
 def write_all(ctx):
     """Write figures, JSON and markdown; return the JSON summary."""
     figs = figures(ctx)
@@ -1230,6 +1251,7 @@ def write_all(ctx):
     lines += section_why(ctx, R)
     lines += section_investigations(ctx, R, figs)
     lines += section_ablations(ctx, R, figs)
+    lines += section_beyond_paper(ctx.out)
     with open(os.path.join(ctx.out, 'reproduction.md'), 'w') as fh:
         fh.write('\n'.join(lines).rstrip() + '\n')
     return summary
