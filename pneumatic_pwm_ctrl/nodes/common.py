@@ -8,10 +8,11 @@ node clock at publication and ``t`` is seconds since the first stamp seen.
 """
 
 import argparse
-import math
 import os
 import sys
 import time
+
+from ..core.validation import check_duty, check_valves, finite  # noqa: F401 (re-export)
 
 NS_PER_S = 1_000_000_000
 
@@ -77,43 +78,6 @@ def stamp_to_ns(stamp):
 def set_stamp(stamp, t_ns):
     """Write integer ns into a builtin_interfaces/Time in place."""
     stamp.sec, stamp.nanosec = divmod(t_ns, NS_PER_S)
-
-
-def finite(*values):
-    """Tell whether every value is a finite float."""
-    for v in values:
-        if not math.isfinite(v):
-            return False
-    return True
-
-
-def check_duty(data):
-    """Return '' if ``data`` is a valid duty 9-vector, else the reason."""
-    if len(data) != 9:
-        return f'duty_cycle needs 9 values, got {len(data)}'
-    total = 0.0
-    for d in data:
-        if not math.isfinite(d):
-            return 'duty_cycle has a non-finite value'
-        if d < 0.0 or d > 1.0:
-            return f'duty_cycle value {d} is outside [0, 1]'
-        total += d
-    if abs(total - 1.0) > 1e-9:
-        return f'duty_cycle sums to {total!r}, not 1'
-    return ''
-
-
-def check_valves(data):
-    """Return '' if ``data`` is a valid, allowed U1..U4 command, else the reason."""
-    from ..core.modes import is_forbidden
-    if len(data) != 4:
-        return f'valve_command needs 4 values, got {len(data)}'
-    for u in data:
-        if u not in (0, 1):
-            return f'valve_command value {u} is not 0 or 1'
-    if is_forbidden(data):
-        return f'valve_command {list(data)} opens supply and exhaust of one chamber'
-    return ''
 
 
 class Counters(dict):
