@@ -6,6 +6,21 @@
 graph_pids=()
 graph_names=()
 
+# Resolve the run's bag directory (default runs/PREFIX_<date>), refuse an existing one,
+# make its .logs directory (sets the globals bag and logdir) and export the DDS
+# settings of the run (ROS_DOMAIN_ID from --domain-id, localhost discovery).
+graph_prepare_run() {
+    local prog="$1" prefix="$2"
+    [ -n "$bag" ] || bag="runs/${prefix}_$(date +%Y%m%d_%H%M%S)"
+    if [ -e "$bag" ]; then echo "$prog: $bag exists" >&2; exit 2; fi
+    mkdir -p "$(dirname "$bag")"
+    bag="$(cd "$(dirname "$bag")" && pwd)/$(basename "$bag")"
+    logdir="$bag.logs"
+    mkdir -p "$logdir"
+    if [ -n "$domain_id" ]; then export ROS_DOMAIN_ID="$domain_id"; fi
+    export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+}
+
 # Pick how to start an executable: `ros2 run` if a ros2 CLI is on PATH, else the
 # venv's lib/pneumatic_pwm_ctrl/NAME (where ros2 run would look), else PATH.
 # --from-source runs the modules of this checkout (python -m, PYTHONPATH=repo).

@@ -4,7 +4,7 @@
 # plus bag_recorder. Records a bag, stops every process after the run (or on
 # Ctrl-C) and prints the run's metrics.
 #
-# usage: scripts/position_loop.sh [--scenario NAME|FILE] [--controller MBC3|MBC5|MBC7|SC3|SC7]
+# usage: scripts/position_loop.sh [--scenario NAME|FILE] [--controller MBC3|MBC5|MBC7|MBC9|SC3|SC7]
 #            [--clock lockstep|realtime] [--duration S] [--bag DIR] [--domain-id N]
 #            [--params FILE] [--seed N] [--from-source]
 #   --duration: simulated s in lockstep, wall s in realtime; default the scenario's.
@@ -40,8 +40,8 @@ while [ $# -gt 0 ]; do
         *) echo "position_loop.sh: unknown argument $1" >&2; usage >&2; exit 2 ;;
     esac
 done
-case "$controller" in MBC3|MBC5|MBC7|SC3|SC7) ;; *)
-    echo "position_loop.sh: --controller MBC3|MBC5|MBC7|SC3|SC7" >&2; exit 2 ;; esac
+case "$controller" in MBC3|MBC5|MBC7|MBC9|SC3|SC7) ;; *)
+    echo "position_loop.sh: --controller MBC3|MBC5|MBC7|MBC9|SC3|SC7" >&2; exit 2 ;; esac
 case "$clock" in lockstep|realtime) ;; *)
     echo "position_loop.sh: --clock lockstep|realtime" >&2; exit 2 ;; esac
 [ -f "$params" ] || { echo "position_loop.sh: no params file $params" >&2; exit 2; }
@@ -54,14 +54,7 @@ set -u
 # shellcheck source=scripts/graph_common.sh
 . "$repo/scripts/graph_common.sh"
 
-[ -n "$bag" ] || bag="runs/position_$(date +%Y%m%d_%H%M%S)"
-if [ -e "$bag" ]; then echo "position_loop.sh: $bag exists" >&2; exit 2; fi
-mkdir -p "$(dirname "$bag")"
-bag="$(cd "$(dirname "$bag")" && pwd)/$(basename "$bag")"
-logdir="$bag.logs"
-mkdir -p "$logdir"
-[ -n "$domain_id" ] && export ROS_DOMAIN_ID="$domain_id"
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+graph_prepare_run position_loop.sh position
 
 case "$duration" in *.*|*e*|*E*) ;; *) duration="$duration.0" ;; esac
 sim_time=false

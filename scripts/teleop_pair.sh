@@ -52,14 +52,7 @@ set -u
 # shellcheck source=scripts/graph_common.sh
 . "$repo/scripts/graph_common.sh"
 
-[ -n "$bag" ] || bag="runs/teleop_$(date +%Y%m%d_%H%M%S)"
-if [ -e "$bag" ]; then echo "teleop_pair.sh: $bag exists" >&2; exit 2; fi
-mkdir -p "$(dirname "$bag")"
-bag="$(cd "$(dirname "$bag")" && pwd)/$(basename "$bag")"
-logdir="$bag.logs"
-mkdir -p "$logdir"
-[ -n "$domain_id" ] && export ROS_DOMAIN_ID="$domain_id"
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+graph_prepare_run teleop_pair.sh teleop
 
 sim_time=false
 [ "$clock" = lockstep ] && sim_time=true
