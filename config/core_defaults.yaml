@@ -191,3 +191,28 @@
       push_duration: 2.0
       # pattern repeats over the run; [1, 100]. Source: Sec. V-C
       repeats: 3
+    safety:
+      # controller: no complete, fresh sensor sample for this long -> duty M1 (all valves closed), ERROR; s [0.001, 10]. Source: ASSUMPTION: 25 samples at 500 Hz, above the realtime graph latency tail (p99 about 6 ms)
+      sensor_timeout: 0.05
+      # pwm_scheduler: no duty_cycle for this long -> valve_command 0000 repeated, ERROR; s [0.001, 10]. Source: ASSUMPTION: as sensor_timeout
+      duty_timeout: 0.05
+      # plant_sim: no valve_command for this long -> valves 0000, ERROR; s [0.001, 10]. Source: ASSUMPTION: as the valve_driver watchdog_timeout
+      valve_timeout: 0.05
+      # realtime: a header stamp older than the receiving clock by more than this is stale and rejected; s [0.001, 10]. Source: ASSUMPTION: as sensor_timeout
+      max_input_age: 0.05
+      # realtime: a header stamp ahead of the receiving clock by more than this is rejected (one host, one clock); s [0, 10]. Source: ASSUMPTION: 5 samples
+      max_input_lead: 0.01
+      # soft position limits at +-(model.stroke/2 - margin): beyond them the controller holds M1 (latched); m [0, 1]. Source: ASSUMPTION: 4 mm before the end stops; the largest |y| of the offline E1-E7 runs is 35.3 mm (E3, SC3)
+      soft_limit_margin: 0.004
+      # a latched soft limit clears itself once the piston is this far back inside the window; m [0, 0.1]. Source: ASSUMPTION: 100x the 0.02 mm position noise
+      soft_limit_hysteresis: 0.002
+      # largest plausible chamber pressure (absolute); above it pressure_p/n is rejected; Pa [10000, 1e+08]. Source: ASSUMPTION: 2x the 0.6 MPa rating of standard cylinders
+      max_pressure: 1200000.0
+      # largest plausible piston speed; joint_states beyond is rejected; m/s [0.001, 1000]. Source: ASSUMPTION: 3x the 1.5 m/s rating of small cylinders
+      max_speed: 5.0
+      # largest plausible load-cell / external / reference force; N [1, 1e+06]. Source: ASSUMPTION: about 10x the 180 N a 600 kPa gauge 15 mm bore cylinder gives
+      max_force: 2000.0
+      # joint_states positions more than this outside +-model.stroke/2 are rejected as implausible; m [0, 1]. Source: ASSUMPTION: sensor span beyond the stroke
+      position_slack: 0.01
+      # lockstep: after a (re)start a controller answers only the newest complete sample once its inputs were quiet this long (TRANSIENT_LOCAL history replays up to 1000 samples); s [0, 10]. Source: ASSUMPTION: history arrives in one burst of < 0.1 s
+      restart_settle: 0.3

@@ -16,10 +16,10 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pneumatic_pwm_ctrl.core.params import (EstimatorParams, ForceParams, MBCParams,  # noqa
                                             ModelParams, OperatorParams, PlantParams,
-                                            PwmParams, SCParams)
+                                            PwmParams, SafetyParams, SCParams)
 
 GROUPS = (PlantParams, ModelParams, EstimatorParams, MBCParams, SCParams, ForceParams,
-          PwmParams, OperatorParams)
+          PwmParams, OperatorParams, SafetyParams)
 PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                     'config', 'core_defaults.yaml')
 

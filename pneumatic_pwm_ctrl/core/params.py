@@ -400,3 +400,64 @@ class OperatorParams(ParamSet):
     push_duration: float = spec(2.0, 's', 0.0, 10.0, 'length of the contact push',
                                 'Sec. V-C: about 2 s')
     repeats: int = spec(3, '', 1, 100, 'pattern repeats over the run', 'Sec. V-C')
+
+
+@dataclass(frozen=True)
+class SafetyParams(ParamSet):
+    """
+    Watchdogs, input checks and soft position limits of the nodes (issue 5).
+
+    The timeouts act in realtime (wall time is what a valve sees); in lockstep
+    nothing advances without its inputs.  Plausibility bounds reject sensor values
+    no rig can produce before they reach a law's filters.
+    """
+
+    group = 'safety'
+    sensor_timeout: float = spec(0.05, 's', 1e-3, 10.0,
+                                 'controller: no complete, fresh sensor sample for this long '
+                                 '-> duty M1 (all valves closed), ERROR',
+                                 'ASSUMPTION: 25 samples at 500 Hz, above the realtime '
+                                 'graph latency tail (p99 about 6 ms)')
+    duty_timeout: float = spec(0.05, 's', 1e-3, 10.0,
+                               'pwm_scheduler: no duty_cycle for this long -> valve_command '
+                               '0000 repeated, ERROR', 'ASSUMPTION: as sensor_timeout')
+    valve_timeout: float = spec(0.05, 's', 1e-3, 10.0,
+                                'plant_sim: no valve_command for this long -> valves 0000, '
+                                'ERROR', 'ASSUMPTION: as the valve_driver watchdog_timeout')
+    max_input_age: float = spec(0.05, 's', 1e-3, 10.0,
+                                'realtime: a header stamp older than the receiving clock by '
+                                'more than this is stale and rejected',
+                                'ASSUMPTION: as sensor_timeout')
+    max_input_lead: float = spec(0.01, 's', 0.0, 10.0,
+                                 'realtime: a header stamp ahead of the receiving clock by '
+                                 'more than this is rejected (one host, one clock)',
+                                 'ASSUMPTION: 5 samples')
+    soft_limit_margin: float = spec(0.004, 'm', 0.0, 1.0,
+                                    'soft position limits at +-(model.stroke/2 - margin): '
+                                    'beyond them the controller holds M1 (latched)',
+                                    'ASSUMPTION: 4 mm before the end stops; the largest |y| '
+                                    'of the offline E1-E7 runs is 35.3 mm (E3, SC3)')
+    soft_limit_hysteresis: float = spec(0.002, 'm', 0.0, 0.1,
+                                        'a latched soft limit clears itself once the piston '
+                                        'is this far back inside the window',
+                                        'ASSUMPTION: 100x the 0.02 mm position noise')
+    max_pressure: float = spec(1.2e6, 'Pa', 1e4, 1e8,
+                               'largest plausible chamber pressure (absolute); above it '
+                               'pressure_p/n is rejected',
+                               'ASSUMPTION: 2x the 0.6 MPa rating of standard cylinders')
+    max_speed: float = spec(5.0, 'm/s', 1e-3, 1e3,
+                            'largest plausible piston speed; joint_states beyond is rejected',
+                            'ASSUMPTION: 3x the 1.5 m/s rating of small cylinders')
+    max_force: float = spec(2000.0, 'N', 1.0, 1e6,
+                            'largest plausible load-cell / external / reference force',
+                            'ASSUMPTION: about 10x the 180 N a 600 kPa gauge 15 mm bore '
+                            'cylinder gives')
+    position_slack: float = spec(0.01, 'm', 0.0, 1.0,
+                                 'joint_states positions more than this outside '
+                                 '+-model.stroke/2 are rejected as implausible',
+                                 'ASSUMPTION: sensor span beyond the stroke')
+    restart_settle: float = spec(0.3, 's', 0.0, 10.0,
+                                 'lockstep: after a (re)start a controller answers only the '
+                                 'newest complete sample once its inputs were quiet this long '
+                                 '(TRANSIENT_LOCAL history replays up to 1000 samples)',
+                                 'ASSUMPTION: history arrives in one burst of < 0.1 s')

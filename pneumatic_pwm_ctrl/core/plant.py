@@ -27,6 +27,7 @@ import numpy as np
 from ._jit import njit
 from .flow import mass_flow
 from .params import PlantParams
+from .validation import check_valves
 
 GRAVITY = 9.81
 NOISE_BLOCK = 256    # sensor-noise rows drawn per RNG call
@@ -202,7 +203,16 @@ class PneumaticPlant:
         return tuple(int(u) for u in self._effective)
 
     def command(self, t, valves):
-        """Command valve states U1..U4 (0/1) from time t on (per-edge delays apply)."""
+        """
+        Command valve states U1..U4 (0/1) from time t on (per-edge delays apply).
+
+        Raises ValueError for anything but one of the nine modes of Table I (the
+        interlock under every node's own check: supply and exhaust of a chamber are
+        never open together, not even in simulation).
+        """
+        reason = check_valves(valves)
+        if reason:
+            raise ValueError(reason)
         p = self.params
         for i in range(4):
             state = 1 if valves[i] else 0

@@ -18,12 +18,14 @@ import os
 import yaml
 
 from .params import (EstimatorParams, ForceParams, MBCParams, ModelParams, OperatorParams,
-                     ParameterError, PlantParams, PwmParams, SCParams, StiffnessParams)
+                     ParameterError, PlantParams, PwmParams, SafetyParams, SCParams,
+                     StiffnessParams)
 
 GROUPS = {
     'plant': PlantParams, 'master_plant': PlantParams, 'slave_plant': PlantParams,
     'model': ModelParams, 'mbc': MBCParams, 'sc': SCParams, 'estimator': EstimatorParams,
     'pwm': PwmParams, 'force': ForceParams, 'operator': OperatorParams,
+    'safety': SafetyParams,
     'stiffness': StiffnessParams,
 }
 SCENARIO_KEYS = {'name', 'base', 'description', 'kind', 'duration', 'amplitude', 'reference',

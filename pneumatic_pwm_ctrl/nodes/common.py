@@ -9,6 +9,7 @@ node clock at publication and ``t`` is seconds since the first stamp seen.
 
 import argparse
 import os
+import re
 import sys
 import time
 
@@ -88,12 +89,26 @@ class Counters(dict):
         self[key] = self.get(key, 0) + n
 
 
+_NUMBER = re.compile(r'-?\d[\d.]*(e[-+]?\d+)?|nan|inf|\[[^]]*\]|\([^)]*\)', re.I)
+#: Repeat a rejection cause in the log at most this often (s); its first one always.
+REJECT_LOG_PERIOD = 10.0
+
+
+def rejection_cause(reason):
+    """Return the cause of a rejection reason: its text with the numbers taken out."""
+    return _NUMBER.sub('#', reason)
+
+
 class NodeBase:
     """
     Mixin for the package's nodes (call ``setup_common`` from __init__).
 
-    Gives ``self.counters``, ``reject(reason)`` (counted, logged at most once a
-    second) and a 1 Hz /diagnostics publisher on the steady clock.
+    Gives ``self.counters``; ``reject(reason)``: counted in total and per cause (the
+    reason without its numbers), logged the first time a cause appears and then at
+    most every REJECT_LOG_PERIOD s with the count; ``set_fault(name, reason)`` /
+    ``clear_fault(name)`` for active faults (ERROR, published at once); and a
+    1 Hz /diagnostics publisher on the steady clock.  Level: ERROR while a fault is
+    active, WARN if messages were rejected since the previous report, else OK.
     """
 
     def setup_common(self, hardware_id=''):
@@ -101,7 +116,11 @@ class NodeBase:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.clock import Clock, ClockType
         from rclpy.task import Future
-        self.counters = Counters(samples=0, rejected=0)
+        self.counters = Counters(samples=0, rejected=0, watchdog_trips=0)
+        self.rejections = {}        # cause -> count
+        self._reject_logged = {}    # cause -> (monotonic s of last log, count then)
+        self._rejected_at_report = 0
+        self.faults = {}            # name -> reason
         self.stop_future = Future()
         self.exit_code = 0
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -118,22 +137,55 @@ class NodeBase:
             self.stop_future.set_result(code)
 
     def reject(self, reason):
-        """Count a rejected message and log the reason, rate-limited to 1 Hz."""
+        """Count a rejected message; log its cause once, then every REJECT_LOG_PERIOD s."""
         self.counters.inc('rejected')
         self._last_reason = reason
-        self.get_logger().warning(f'rejected: {reason}', throttle_duration_sec=1.0)
+        cause = rejection_cause(reason)
+        n = self.rejections.get(cause, 0) + 1
+        self.rejections[cause] = n
+        now = time.monotonic()
+        logged = self._reject_logged.get(cause)
+        if logged is None:
+            self._reject_logged[cause] = (now, n)
+            self.get_logger().warning(f'rejected: {reason}')
+        elif now - logged[0] >= REJECT_LOG_PERIOD:
+            self._reject_logged[cause] = (now, n)
+            self.get_logger().warning(
+                f'rejected {n - logged[1]} more ({n} in all) like: {reason}')
+
+    def set_fault(self, name, reason):
+        """Raise fault ``name`` (ERROR); log and report it at once if it is new."""
+        if self.faults.get(name) == reason:
+            return
+        new = name not in self.faults
+        self.faults[name] = reason
+        if new:
+            self.get_logger().error(f'fault {name}: {reason}')
+            self.publish_diagnostics()
+
+    def clear_fault(self, name):
+        """Clear fault ``name``; log and report the recovery at once."""
+        if self.faults.pop(name, None) is not None:
+            self.get_logger().info(f'recovered from {name}')
+            self.publish_diagnostics()
 
     def diagnostic_values(self):
         """Return {key: value} for /diagnostics; nodes extend this."""
         out = dict(self.counters)
+        out['faults'] = ','.join(sorted(self.faults))
+        for cause, n in self.rejections.items():
+            out[f'rejected: {cause}'] = n
         if self._last_reason:
             out['last_rejection'] = self._last_reason
         return out
 
     def diagnostic_level(self):
-        """Return (level, message): OK unless messages were rejected."""
-        if self.counters.get('rejected', 0):
-            return 1, 'rejected messages'
+        """Return (level, message): ERROR with faults, WARN after rejections, else OK."""
+        if self.faults:
+            return 2, '; '.join(f'{k}: {v}' for k, v in sorted(self.faults.items()))
+        fresh = self.counters.get('rejected', 0) - self._rejected_at_report
+        if fresh:
+            return 1, f'rejected {fresh} messages since the last report'
         return 0, 'ok'
 
     def publish_diagnostics(self):
@@ -141,13 +193,34 @@ class NodeBase:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
+        values = self.diagnostic_values()
         level, message = self.diagnostic_level()
+        self._rejected_at_report = self.counters.get('rejected', 0)
         st = DiagnosticStatus(level=bytes([level]), name=self.get_fully_qualified_name(),
                               message=message, hardware_id=self._hardware_id)
-        st.values = [KeyValue(key=str(k), value=str(v))
-                     for k, v in self.diagnostic_values().items()]
+        st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
         arr.status = [st]
         self._diag_pub.publish(arr)
+
+    def steady_timer(self, period, callback):
+        """Create a timer on the steady clock (wall time, also under use_sim_time)."""
+        from rclpy.clock import Clock, ClockType
+        return self.create_timer(period, callback,
+                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def checked_stamp(self, gate, stamp):
+        """Return a header stamp's ns if ``gate`` (core.safety.StampGate) takes it, else None."""
+        t_ns = stamp_to_ns(stamp)
+        reason = gate.check(t_ns) if gate.lockstep else gate.check(t_ns, self.wall_ns())
+        if reason:
+            self.reject(reason)
+            return None
+        gate.accept(t_ns)
+        return t_ns
+
+    def wall_ns(self):
+        """Return the node clock now (ns): the realtime stamp base."""
+        return self.get_clock().now().nanoseconds
 
 
 def warm_up_kernels():

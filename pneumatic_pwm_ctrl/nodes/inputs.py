@@ -1,37 +1,65 @@
 """
-Sensor and reference inputs of a controller node, aligned by sample.
+Sensor and reference inputs of a controller node, checked and aligned by sample.
 
 :class:`ActuatorInputs` subscribes joint_states, pressure_p, pressure_n and
-load_cell (plus the node's reference topic), validates each message and keeps the
-latest value with its stamp.  In lockstep ``ready()`` is true once every input
-carries the same new stamp t_k (nothing of sample k+1 can exist before the
-controllers answered sample k, so latest-value-per-input is enough); in realtime
-the law runs on every joint_states with the latest other inputs, and inputs older
-than the joint_states are counted as stale.
+load_cell (plus the node's reference topic).  Every message passes its content
+check (lengths, finite, :class:`~pneumatic_pwm_ctrl.core.safety.SensorBounds`) and
+its stamp check (:class:`~pneumatic_pwm_ctrl.core.safety.StampGate`) or is
+rejected; the latest accepted value of each input is kept with its stamp.
+
+Lockstep: ``on_sample(k_ns)`` runs once every input carries the same new stamp t_k
+(nothing of sample k+1 exists before the controllers answered sample k).  After a
+(re)start the node first waits until its inputs were quiet for
+``safety.restart_settle`` s and answers only the newest complete sample: the
+TRANSIENT_LOCAL history of a running graph replays up to 1000 old samples, and the
+chain is waiting on exactly the newest one.
+
+Realtime: the law runs on every joint_states whose other inputs are at most
+``safety.max_input_age`` older; otherwise the sample is counted incomplete.  The
+node's watchdog (:class:`~pneumatic_pwm_ctrl.core.validation.Watchdog`) is fed
+only by complete samples.
 """
+
+import time
 
 from .common import finite, stamp_to_ns
 from ..core.plant import Measurement
+from ..core.safety import SensorBounds, StampGate
 
 JS, PP, PN, LC, REF = range(5)
+NAMES = ('joint_states', 'pressure_p', 'pressure_n', 'load_cell', 'reference')
 
 
 class ActuatorInputs:
     """Latest validated inputs of one actuator; calls ``on_sample(k_ns)`` when complete."""
 
     def __init__(self, node, qos, reference_type, reference_topic, parse_reference,
-                 on_sample, lockstep):
+                 on_sample, lockstep, safety, stroke, dt):
         from geometry_msgs.msg import WrenchStamped
         from sensor_msgs.msg import FluidPressure, JointState
         self.node = node
         self.lockstep = lockstep
         self.on_sample = on_sample
         self.parse_reference = parse_reference
+        self.bounds = SensorBounds(safety, stroke)
+        dt_ns = int(round(dt * 1e9))
+        names = NAMES[:4] + (reference_topic,)
+        self.gates = [StampGate(n, dt_ns, lockstep, safety.max_input_age,
+                                safety.max_input_lead) for n in names]
+        self.max_age_ns = int(safety.max_input_age * 1e9)
         self.stamps = [-1] * 5
         self.done = -1
         self.y = self.v = self.tau = 0.0
         self.p_p = self.p_n = self.force = 0.0
         self.ref = None
+        self.settle = safety.restart_settle if lockstep else 0.0
+        self.settling = self.settle > 0.0
+        self._last_input = None
+        self._settle_timer = None
+        if self.settling:
+            self._settle_timer = node.steady_timer(min(0.05, self.settle / 3),
+                                                   self._settle_check)
+        node.counters.update(incomplete_samples=0)
         node.create_subscription(JointState, 'joint_states', self._on_js, qos)
         node.create_subscription(FluidPressure, 'pressure_p', self._on_pp, qos)
         node.create_subscription(FluidPressure, 'pressure_n', self._on_pn, qos)
@@ -42,64 +70,118 @@ class ActuatorInputs:
         """Return the core Measurement of the held sensor values at time t."""
         return Measurement(t, self.y, self.p_p, self.p_n, self.force, self.tau, self.v)
 
+    # --- stamps and alignment ------------------------------------------------------
+    def _stamp_ok(self, which, msg):
+        """Return the stamp (ns) if the message's stamp may be used, else None."""
+        t_ns = stamp_to_ns(msg.header.stamp)
+        gate = self.gates[which]
+        if self.lockstep:
+            reason = gate.check(t_ns, floor_ns=self.done if self.done >= 0 else None)
+        else:
+            reason = gate.check(t_ns, self.node.wall_ns())
+        if reason:
+            self.node.reject(reason)
+            return None
+        return t_ns
+
     def _check(self, which, t_ns):
+        self.gates[which].accept(t_ns)
         self.stamps[which] = t_ns
         if self.lockstep:
-            if t_ns > self.done and self.stamps.count(t_ns) == 5:
+            if self.settling:
+                self._last_input = time.monotonic()
+            elif t_ns > self.done and self.stamps.count(t_ns) == 5:
                 self.done = t_ns
                 self.on_sample(t_ns)
         elif which == JS:
-            stale = sum(1 for s in self.stamps if s < t_ns)
-            if stale:
-                self.node.counters.inc('stale_inputs', stale)
-            if self.ref is not None and self.stamps[PP] >= 0:
-                self.on_sample(t_ns)
+            if self.ref is None or min(self.stamps) < 0:
+                self.node.counters.inc('incomplete_samples')
+                return
+            if t_ns - min(self.stamps) > self.max_age_ns:
+                self.node.counters.inc('incomplete_samples')
+                return
+            self.on_sample(t_ns)
 
+    def _settle_check(self):
+        """Lockstep start: once the inputs were quiet, answer the newest complete sample."""
+        if self._last_input is None or time.monotonic() - self._last_input < self.settle:
+            return
+        self.settling = False
+        self._settle_timer.cancel()
+        self.node.destroy_timer(self._settle_timer)
+        t_ns = self.stamps[JS]
+        if t_ns >= 0 and self.stamps.count(t_ns) == 5:
+            if t_ns > 0:
+                self.node.get_logger().info(
+                    f'joined a running lockstep graph at sample {t_ns * 1e-9:.3f} s')
+            self.done = t_ns
+            self.on_sample(t_ns)
+
+    # --- callbacks -----------------------------------------------------------------
     def _on_js(self, msg):
         if len(msg.position) != 1 or len(msg.velocity) != 1 or len(msg.effort) != 1:
             self.node.reject('joint_states needs one position, velocity and effort')
             return
         y, v, tau = msg.position[0], msg.velocity[0], msg.effort[0]
-        if not finite(y, v, tau):
-            self.node.reject('joint_states has a non-finite value')
-            return
-        self.y, self.v, self.tau = y, v, tau
-        self._check(JS, stamp_to_ns(msg.header.stamp))
-
-    def _on_pp(self, msg):
-        p = msg.fluid_pressure
-        if not finite(p) or p <= 0.0:
-            self.node.reject(f'pressure_p {p} is not a positive finite pressure')
-            return
-        self.p_p = p
-        self._check(PP, stamp_to_ns(msg.header.stamp))
-
-    def _on_pn(self, msg):
-        p = msg.fluid_pressure
-        if not finite(p) or p <= 0.0:
-            self.node.reject(f'pressure_n {p} is not a positive finite pressure')
-            return
-        self.p_n = p
-        self._check(PN, stamp_to_ns(msg.header.stamp))
-
-    def _on_lc(self, msg):
-        f = msg.wrench.force.x
-        if not finite(f):
-            self.node.reject('load_cell is not finite')
-            return
-        self.force = f
-        self._check(LC, stamp_to_ns(msg.header.stamp))
-
-    def _on_ref(self, msg):
-        ref, reason = self.parse_reference(msg)
+        reason = self.bounds.joint_state(y, v, tau)
         if reason:
             self.node.reject(reason)
             return
+        t_ns = self._stamp_ok(JS, msg)
+        if t_ns is None:
+            return
+        self.y, self.v, self.tau = y, v, tau
+        self._check(JS, t_ns)
+
+    def _on_pp(self, msg):
+        p = msg.fluid_pressure
+        reason = self.bounds.pressure('pressure_p', p)
+        if reason:
+            self.node.reject(reason)
+            return
+        t_ns = self._stamp_ok(PP, msg)
+        if t_ns is None:
+            return
+        self.p_p = p
+        self._check(PP, t_ns)
+
+    def _on_pn(self, msg):
+        p = msg.fluid_pressure
+        reason = self.bounds.pressure('pressure_n', p)
+        if reason:
+            self.node.reject(reason)
+            return
+        t_ns = self._stamp_ok(PN, msg)
+        if t_ns is None:
+            return
+        self.p_n = p
+        self._check(PN, t_ns)
+
+    def _on_lc(self, msg):
+        f = msg.wrench.force.x
+        reason = self.bounds.force('load_cell', f)
+        if reason:
+            self.node.reject(reason)
+            return
+        t_ns = self._stamp_ok(LC, msg)
+        if t_ns is None:
+            return
+        self.force = f
+        self._check(LC, t_ns)
+
+    def _on_ref(self, msg):
+        ref, reason = self.parse_reference(msg, self.bounds)
+        if reason:
+            self.node.reject(reason)
+            return
+        t_ns = self._stamp_ok(REF, msg)
+        if t_ns is None:
+            return
         self.ref = ref
-        self._check(REF, stamp_to_ns(msg.header.stamp))
+        self._check(REF, t_ns)
 
 
-def parse_trajectory(msg):
+def parse_trajectory(msg, bounds):
     """Return ((y_d, y_d', y_d'', y_d'''), '') from a reference JointTrajectory, or reason."""
     if len(msg.points) != 1:
         return None, f'reference needs one point, got {len(msg.points)}'
@@ -110,12 +192,13 @@ def parse_trajectory(msg):
     r = (p.positions[0], p.velocities[0], p.accelerations[0], p.effort[0])
     if not finite(*r):
         return None, 'reference has a non-finite value'
+    if abs(r[0]) > bounds.y_max:
+        return None, f'reference position {r[0]} m is outside +-{bounds.y_max} m'
     return r, ''
 
 
-def parse_force(msg):
+def parse_force(msg, bounds):
     """Return (tau_d, '') from a force_reference WrenchStamped, or (None, reason)."""
     f = msg.wrench.force.x
-    if not finite(f):
-        return None, 'force_reference is not finite'
-    return f, ''
+    reason = bounds.force('force_reference', f)
+    return (None, reason) if reason else (f, '')

@@ -10,8 +10,9 @@ operator.stiffness / damping / amplitude / frequency change live.
 
 from rclpy.node import Node
 
-from .common import data_qos, finite, NodeBase, run_node, SampleTime, stamp_to_ns
+from .common import data_qos, NodeBase, run_node, SampleTime
 from .params import NodeParams
+from ..core.safety import SensorBounds, StampGate
 from ..core.teleop import HandImpedance, OperatorIntent
 
 
@@ -33,6 +34,10 @@ class OperatorSim(Node, NodeBase):
         self.clock = SampleTime(self.p.groups['pwm'].sample_period, mode == 'lockstep')
         op = self.p.groups['operator']
         self.hand = HandImpedance(op, OperatorIntent(op, self.p['duration']))
+        safety = self.p.groups['safety']
+        self.bounds = SensorBounds(safety)
+        self.gate = StampGate('joint_states', self.clock.dt_ns, mode == 'lockstep',
+                              safety.max_input_age, safety.max_input_lead)
         qos = data_qos(mode)
         self.pub = self.create_publisher(WrenchStamped, 'external_force', qos)
         self.msg = WrenchStamped()
@@ -48,10 +53,14 @@ class OperatorSim(Node, NodeBase):
             self.reject('joint_states needs one position and one velocity')
             return
         y, v = msg.position[0], msg.velocity[0]
-        if not finite(y, v):
-            self.reject('joint_states has a non-finite value')
+        reason = self.bounds.joint_state(y, v, 0.0)
+        if reason:
+            self.reject(reason)
             return
-        t = self.clock.seconds(stamp_to_ns(msg.header.stamp))
+        t_ns = self.checked_stamp(self.gate, msg.header.stamp)
+        if t_ns is None:
+            return
+        t = self.clock.seconds(t_ns)
         self.msg.header.stamp = msg.header.stamp
         self.msg.wrench.force.x = self.hand.force(t, y, v)
         self.pub.publish(self.msg)

@@ -23,10 +23,14 @@ graph and its own endpoints are matched, then ``startup_delay``.  Every plant
 stops after ``duration`` (the sample count of the offline runner).
 
 Realtime: a wall timer at the sample rate steps the plant with the latest valve
-command and force, after the same startup wait.  Reported on /diagnostics: late
-ticks (more than 1.5 samples after the previous tick), skipped ticks (samples the
-plant advanced beyond one per tick to stay on the wall clock), missed samples (no
-fresh valve_command since the previous tick) and the sensor-to-valve latency.
+command and force, after the same startup wait.  Watchdog: no valid valve_command
+for ``safety.valve_timeout`` -> the plant's valves close (0000), fault
+``no_valve_command``, until the next valid command.  external_force must carry a
+fresh stamp (core.safety.StampGate) and a plausible force (``safety.max_force``).
+Reported on /diagnostics: late ticks (more than 1.5 samples after the previous
+tick), skipped ticks (samples the plant advanced beyond one per tick to stay on the
+wall clock), missed samples (no fresh valve_command since the previous tick), the
+sensor-to-valve latency and the applied valves (``valves``).
 """
 
 from collections import deque
@@ -35,10 +39,11 @@ import time
 import numpy as np
 from rclpy.node import Node
 
-from .common import (check_valves, data_qos, finite, NodeBase, run_node, SampleTime,
+from .common import (check_valves, data_qos, NodeBase, run_node, SampleTime,
                      set_stamp, stamp_to_ns)
 from .params import NodeParams
 from ..core.plant import PneumaticPlant
+from ..core.safety import CLOSED_VALVES, SensorBounds, StampGate
 
 LATENCY_BUFFER = 1 << 16
 #: A valve_command matched to a sample older than this many samples means a loss.
@@ -48,8 +53,8 @@ RESYNC_SAMPLES = 10
 class PlantSim(Node, NodeBase):
     """The plant_sim node (see the module docstring for the lockstep protocol)."""
 
-    def __init__(self):
-        super().__init__('plant_sim')
+    def __init__(self, **node_kwargs):
+        super().__init__('plant_sim', **node_kwargs)
         self.setup_common(hardware_id='simulated actuator')
         from geometry_msgs.msg import WrenchStamped
         from rosgraph_msgs.msg import Clock
@@ -70,6 +75,12 @@ class PlantSim(Node, NodeBase):
             duration = self.p.scenario.duration
         self.n_total = int(round(duration / self.dt)) if duration > 0 else None
         self.wait_ext = self.lockstep and self.p['wait_for_external_force']
+        safety = self.p.groups['safety']
+        self.valve_timeout = safety.valve_timeout
+        self.bounds = SensorBounds(safety, self.plant.params.stroke)
+        self.force_gate = StampGate('external_force', self.clock.dt_ns, self.lockstep,
+                                    safety.max_input_age, safety.max_input_lead)
+        self._last_cmd = None      # monotonic s of the last valid valve_command (realtime)
         self.disturbance = None
         if self.p.scenario is not None:
             from ..core.scenarios import make_disturbance
@@ -93,9 +104,10 @@ class PlantSim(Node, NodeBase):
         self.k = 0                 # plant time is k * dt
         self.published = -1        # last sample whose sensors went out
         self.valves = deque()
-        self.forces = deque()      # lockstep: (k, f) in arrival order
+        self.forces = {}           # lockstep: sample index -> f
         self.f_ext = 0.0
-        self.latest_valves = (0, 0, 0, 0)
+        self.latest_valves = CLOSED_VALVES
+        self.applied = CLOSED_VALVES
         self.counters.update(late_ticks=0, skipped_ticks=0, missed_samples=0, valve_switches=0,
                              stalled_waits=0)
         self.wait_nodes = [n.strip() for n in self.p['wait_for_nodes'].split(',')
@@ -149,7 +161,10 @@ class PlantSim(Node, NodeBase):
         return Clock(clock_type=ClockType.STEADY_TIME)
 
     def _on_params(self, group, new):
-        if group == 'plant':
+        if group == 'safety':
+            self.valve_timeout = new.valve_timeout
+            self.bounds = SensorBounds(new, self.plant.params.stroke)
+        elif group == 'plant':
             self.plant.update_params(new)
             var = new.pressure_noise ** 2
             self.m_pp.variance = self.m_pn.variance = var
@@ -186,6 +201,8 @@ class PlantSim(Node, NodeBase):
         else:
             self.latest_valves = tuple(msg.data)
             self._fresh = True
+            self._last_cmd = time.monotonic()
+            self.clear_fault('no_valve_command')
             published = self.counters['samples']
             if published == 0:
                 return
@@ -208,11 +225,23 @@ class PlantSim(Node, NodeBase):
 
     def _on_force(self, msg):
         f = msg.wrench.force.x
-        if not finite(f):
-            self.reject('external_force is not finite')
+        reason = self.bounds.force('external_force', f)
+        if reason:
+            self.reject(reason)
             return
+        t_ns = stamp_to_ns(msg.header.stamp)
         if self.wait_ext:
-            self.forces.append((self.clock.index(stamp_to_ns(msg.header.stamp)), f))
+            reason = self.force_gate.check(t_ns, floor_ns=(self.k - 1) * self.clock.dt_ns)
+        elif self.lockstep:
+            reason = self.force_gate.check(t_ns)
+        else:
+            reason = self.force_gate.check(t_ns, self.get_clock().now().nanoseconds)
+        if reason:
+            self.reject(reason)
+            return
+        self.force_gate.accept(t_ns)
+        if self.wait_ext:
+            self.forces[t_ns // self.clock.dt_ns] = f
             self._try_step()
         else:
             self.f_ext = f
@@ -222,11 +251,11 @@ class PlantSim(Node, NodeBase):
         """Step once the valve command (and force) of the published sample are in."""
         while self.published == self.k and self.valves:
             if self.wait_ext:
-                while self.forces and self.forces[0][0] < self.k:
-                    self.forces.popleft()
-                if not self.forces or self.forces[0][0] != self.k:
+                if self.k not in self.forces:
                     return
-                f = self.forces.popleft()[1]
+                f = self.forces.pop(self.k)
+                for old in [i for i in self.forces if i < self.k]:
+                    del self.forces[old]
             else:
                 f = self.f_ext
             valves = self.valves.popleft()
@@ -234,9 +263,12 @@ class PlantSim(Node, NodeBase):
             if self.disturbance is not None:
                 f = self.disturbance(k * self.dt) + f
             self.plant.command(k * self.dt, valves)
+            self.applied = valves
             self.plant.advance((k + 1) * self.dt, f)
             self.k = k + 1
             self._last_progress = time.monotonic()
+            if self.faults:
+                self.clear_fault('lockstep_stalled')
             if self.owner:
                 self._try_clock()
             else:
@@ -331,11 +363,19 @@ class PlantSim(Node, NodeBase):
         if not self._fresh:
             self.counters['missed_samples'] += 1
         self._fresh = False
+        if self._last_cmd is not None and time.monotonic() - self._last_cmd > self.valve_timeout:
+            if self.latest_valves != CLOSED_VALVES or 'no_valve_command' not in self.faults:
+                self.latest_valves = CLOSED_VALVES
+                if 'no_valve_command' not in self.faults:
+                    self.counters['watchdog_trips'] += 1
+                    self.set_fault('no_valve_command', f'no valid valve_command for more '
+                                   f'than {self.valve_timeout:.3f} s: valves 0000')
         k = self.k
         f = self.f_ext
         if self.disturbance is not None:
             f = self.disturbance(k * self.dt) + f
         self.plant.command(k * self.dt, self.latest_valves)
+        self.applied = self.latest_valves
         self.plant.advance((k + steps) * self.dt, f)
         self.k = k + steps
         if self.n_total is not None and self.k >= self.n_total:
@@ -354,10 +394,13 @@ class PlantSim(Node, NodeBase):
         self.counters['valve_switches'] = self.plant.valve_switches
         out = super().diagnostic_values()
         out['sim_time'] = f'{self.k * self.dt:.3f}'
+        out['valves'] = ''.join(str(v) for v in self.applied)
         if self.lockstep:
             waited = time.monotonic() - self._last_progress
-            if self.published >= 0 and waited > 5.0:
+            if self.published >= 0 and waited > 5.0 and not self.stop_future.done():
                 self.counters.inc('stalled_waits')
+                self.faults['lockstep_stalled'] = (
+                    f'no valve_command for sample {self.k} for {waited:.0f} s')
                 self.get_logger().warning(
                     f'lockstep: no valve_command for sample {self.k} for {waited:.0f} s',
                     throttle_duration_sec=5.0)

@@ -4,15 +4,22 @@ pwm_scheduler: duty-cycle vector -> valve states U1..U4 per slot (core.pwm).
 One valve_command per duty_cycle received (one per sample); a duty vector that is
 not 9 finite values in [0, 1] summing to 1 (1e-9) is rejected and not forwarded.
 ``mode_per_sample`` gives one-slot periods (the SC laws and the force controller).
+Realtime watchdog: no valid duty_cycle for ``safety.duty_timeout`` -> valve_command
+0000 (every valve closed) repeated every timeout / 5 (at most 10 ms), fault
+``no_duty_cycle``; the next valid duty_cycle restarts the PWM period.
 """
+
+import time
 
 from rclpy.node import Node
 
 from .common import check_duty, data_qos, NodeBase, run_node
+from .controller_base import multiarray
 from .params import NodeParams
-from .position_controller import multiarray
 from ..core.modes import is_forbidden
 from ..core.pwm import make_scheduler
+from ..core.safety import CLOSED_VALVES
+from ..core.validation import Watchdog
 
 VALVE_LABEL = 'valve:U1,U2,U3,U4'
 
@@ -20,20 +27,36 @@ VALVE_LABEL = 'valve:U1,U2,U3,U4'
 class PwmSchedulerNode(Node, NodeBase):
     """The pwm_scheduler node."""
 
-    def __init__(self):
-        super().__init__('pwm_scheduler')
+    def __init__(self, **node_kwargs):
+        super().__init__('pwm_scheduler', **node_kwargs)
         self.setup_common()
         from std_msgs.msg import Float64MultiArray, UInt8MultiArray
         self.p = NodeParams(self, 'pwm_scheduler')
+        self.p.on_change = self._on_params
         mode = self.p['clock_mode']
-        pwm = self.p.groups['pwm']
-        self.sched = make_scheduler(pwm, 1 if self.p['mode_per_sample'] else None)
+        self.lockstep = mode == 'lockstep'
+        self.sched = self._make_scheduler()
         self.dt = self.p.groups['pwm'].sample_period
         qos = data_qos(mode)
         self.pub = self.create_publisher(UInt8MultiArray, 'valve_command', qos)
         self.msg = multiarray(VALVE_LABEL, 4, UInt8MultiArray)
+        self.m_closed = multiarray(VALVE_LABEL, 4, UInt8MultiArray)
+        self.m_closed.data = list(CLOSED_VALVES)
         self.create_subscription(Float64MultiArray, 'duty_cycle', self._on_duty, qos)
-        self.counters['switches'] = 0
+        self.counters.update(switches=0, safe_commands=0)
+        safety = self.p.groups['safety']
+        self.watchdog = Watchdog(safety.duty_timeout)
+        self._restart = False
+        self._switches_before = 0
+        if not self.lockstep:
+            self.steady_timer(min(0.01, safety.duty_timeout / 5), self._watchdog_check)
+
+    def _make_scheduler(self):
+        return make_scheduler(self.p.groups['pwm'], 1 if self.p['mode_per_sample'] else None)
+
+    def _on_params(self, group, new):
+        if group == 'safety':
+            self.watchdog.timeout = new.duty_timeout
 
     def _on_duty(self, msg):
         duty = msg.data
@@ -41,6 +64,13 @@ class PwmSchedulerNode(Node, NodeBase):
         if reason:
             self.reject(reason)
             return
+        if not self.lockstep:
+            self.watchdog.feed(time.monotonic())
+            if self._restart:
+                self._switches_before += self.sched.switches
+                self.sched = self._make_scheduler()
+                self._restart = False
+                self.clear_fault('no_duty_cycle')
         k = self.counters['samples']
         valves = self.sched.step(k * self.dt, duty)
         if is_forbidden(valves):  # cannot happen with core MODE_VALVES; never forward
@@ -49,7 +79,19 @@ class PwmSchedulerNode(Node, NodeBase):
         self.msg.data = valves
         self.pub.publish(self.msg)
         self.counters['samples'] = k + 1
-        self.counters['switches'] = self.sched.switches
+        self.counters['switches'] = self._switches_before + self.sched.switches
+
+    def _watchdog_check(self):
+        wd = self.watchdog
+        if wd.last is None or not wd.expired(time.monotonic()):
+            return
+        if not self._restart:
+            self._restart = True
+            self.counters['watchdog_trips'] += 1
+            self.set_fault('no_duty_cycle', f'no valid duty_cycle for more than '
+                           f'{wd.timeout:.3f} s: valves 0000')
+        self.pub.publish(self.m_closed)
+        self.counters['safe_commands'] += 1
 
 
 def main(argv=None):

@@ -3,7 +3,8 @@ reference_generator: y_d and its derivatives for each sample (core.references).
 
 Publishes ``reference`` (JointTrajectory, one point: positions [y_d], velocities
 [y_d'], accelerations [y_d''], effort [y_d''']) stamped like every joint_states it
-receives, so the controller gets the reference of exactly sample k.  The kind is
+receives (stale, future or out-of-order stamps are rejected), so the controller
+gets the reference of exactly sample k.  The kind is
 steps (a step series when there are many levels), sine, sawtooth or file; with a
 ``scenario`` parameter the defaults are that scenario's reference.  Changing a
 reference.* parameter rebuilds the reference.
@@ -11,10 +12,11 @@ reference.* parameter rebuilds the reference.
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime, stamp_to_ns
+from .common import data_qos, NodeBase, run_node, SampleTime
 from .params import NodeParams
 from ..core.params import ParameterError
 from ..core.references import make_reference
+from ..core.safety import StampGate
 
 KEYS = {'steps': ('levels', 'hold'), 'sine': ('amplitude', 'frequency', 'offset'),
         'sawtooth': ('low', 'high', 'period'), 'file': ('path',)}
@@ -58,6 +60,9 @@ class ReferenceGenerator(Node, NodeBase):
         mode = self.p['clock_mode']
         self.clock = SampleTime(self.p.groups['pwm'].sample_period, mode == 'lockstep')
         self.ref = make_reference(reference_spec(self.p.values))
+        safety = self.p.groups['safety']
+        self.gate = StampGate('joint_states', self.clock.dt_ns, mode == 'lockstep',
+                              safety.max_input_age, safety.max_input_lead)
         qos = data_qos(mode)
         self.pub = self.create_publisher(JointTrajectory, 'reference', qos)
         self.msg = JointTrajectory(joint_names=['piston'])
@@ -75,7 +80,9 @@ class ReferenceGenerator(Node, NodeBase):
                 self.reject(f'reference parameters: {exc}')
 
     def _on_js(self, msg):
-        t_ns = stamp_to_ns(msg.header.stamp)
+        t_ns = self.checked_stamp(self.gate, msg.header.stamp)
+        if t_ns is None:
+            return
         r = self.ref.sample(self.clock.seconds(t_ns))
         self.msg.header.stamp = msg.header.stamp
         pt = self.point

@@ -11,7 +11,8 @@ units, ranges, descriptions and sources from the field metadata).
 from collections import namedtuple
 
 from ..core.params import (EstimatorParams, ForceParams, MBCParams, ModelParams,
-                           OperatorParams, PlantParams, PwmParams, SCParams, StiffnessParams)
+                           OperatorParams, PlantParams, PwmParams, SafetyParams, SCParams,
+                           StiffnessParams)
 
 #: A node-level parameter: name, default, description (units in it), read_only,
 #: range (lo, hi) or None, allowed string values or None.
@@ -41,12 +42,14 @@ LIVE_UNSAFE = {
             'valve_opening_delay', 'valve_closing_delay'},
     'stiffness': set(),
     'operator': {'repeats', 'push_duration'},
+    'safety': {'max_input_age', 'max_input_lead', 'restart_settle', 'max_pressure',
+               'max_speed', 'max_force', 'position_slack'},
 }
 
 GROUP_CLASSES = {
     'plant': PlantParams, 'model': ModelParams, 'mbc': MBCParams, 'sc': SCParams,
     'force': ForceParams, 'estimator': EstimatorParams, 'pwm': PwmParams,
-    'operator': OperatorParams, 'stiffness': StiffnessParams,
+    'operator': OperatorParams, 'stiffness': StiffnessParams, 'safety': SafetyParams,
 }
 
 COMMON = [
@@ -72,7 +75,7 @@ NODES = {
     'plant_sim': {
         'summary': 'one simulated actuator (core.plant.PneumaticPlant); in lockstep the '
                    'clock owner publishes /clock and advances it when every plant stepped',
-        'groups': ['plant', 'pwm'],
+        'groups': ['plant', 'pwm', 'safety'],
         'params': [
             Param('clock_owner', False, 'lockstep: this plant publishes /clock (exactly one '
                   'per run)', True),
@@ -111,7 +114,7 @@ NODES = {
     'position_controller': {
         'summary': 'position law MBC3/5/7/9 (sliding mode, PWM duty) or SC3/SC7 (one '
                    'mode per sample)',
-        'groups': ['mbc', 'sc', 'stiffness', 'model', 'estimator', 'pwm'],
+        'groups': ['mbc', 'sc', 'stiffness', 'model', 'estimator', 'pwm', 'safety'],
         'params': [
             Param('law', 'MBC7', 'position law', True, None, LAWS),
             Param('publish_state', True, 'publish controller_state (law internals)', False),
@@ -130,7 +133,7 @@ NODES = {
     },
     'force_controller': {
         'summary': 'master force switching law, 3 or 7 modes (one mode per sample)',
-        'groups': ['force', 'model', 'pwm'],
+        'groups': ['force', 'model', 'pwm', 'safety'],
         'params': [
             Param('modes', 7, 'mode count: 3 or 7', True, (3, 7)),
             Param('publish_state', True, 'publish controller_state (law internals)', False),
@@ -148,7 +151,7 @@ NODES = {
     },
     'pwm_scheduler': {
         'summary': 'duty-cycle vector -> valve states per slot (core.pwm.PwmScheduler)',
-        'groups': ['pwm'],
+        'groups': ['pwm', 'safety'],
         'params': [
             Param('mode_per_sample', False, 'one-slot periods: apply the commanded mode now '
                   '(SC laws and the force controller)', True),
@@ -161,7 +164,7 @@ NODES = {
     },
     'reference_generator': {
         'summary': 'position reference y_d and derivatives for each joint_states sample',
-        'groups': ['pwm'],
+        'groups': ['pwm', 'safety'],
         'params': [
             Param('reference.kind', 'steps', 'steps | sine | sawtooth | file', False, None,
                   ('steps', 'sine', 'sawtooth', 'file')),
@@ -185,7 +188,7 @@ NODES = {
     'teleop_coordinator': {
         'summary': 'master position -> slave reference, slave contact force -> master '
                    'force reference (core.teleop.Coordinator)',
-        'groups': ['pwm'],
+        'groups': ['pwm', 'safety'],
         'params': [
             Param('derivative_cutoff', 20.0, 'Butterworth cutoff before differentiating the '
                   'master position (Hz)', True, (0.5, 240.0)),
@@ -200,7 +203,7 @@ NODES = {
     },
     'operator_sim': {
         'summary': 'simulated hand on the master: HandImpedance toward OperatorIntent',
-        'groups': ['operator', 'pwm'],
+        'groups': ['operator', 'pwm', 'safety'],
         'params': [
             Param('duration', 20.0, 'run length the intent pattern spans (s)', True,
                   (1e-3, 1e6)),

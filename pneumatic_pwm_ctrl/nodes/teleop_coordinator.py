@@ -9,8 +9,9 @@ Runs in the root namespace; its topics name the master and slave namespaces.
 
 from rclpy.node import Node
 
-from .common import data_qos, finite, NodeBase, run_node, SampleTime, stamp_to_ns
+from .common import data_qos, NodeBase, run_node, SampleTime
 from .params import NodeParams
+from ..core.safety import SensorBounds, StampGate
 from ..core.teleop import Coordinator
 
 
@@ -28,6 +29,13 @@ class TeleopCoordinator(Node, NodeBase):
         dt = self.p.groups['pwm'].sample_period
         self.clock = SampleTime(dt, mode == 'lockstep')
         self.coord = Coordinator(1.0 / dt, self.p['derivative_cutoff'])
+        safety = self.p.groups['safety']
+        lockstep = mode == 'lockstep'
+        self.bounds = SensorBounds(safety)
+        self.gate_master = StampGate('master/joint_states', self.clock.dt_ns, lockstep,
+                                     safety.max_input_age, safety.max_input_lead)
+        self.gate_slave = StampGate('slave/load_cell', self.clock.dt_ns, lockstep,
+                                    safety.max_input_age, safety.max_input_lead)
         qos = data_qos(mode)
         self.pub_ref = self.create_publisher(JointTrajectory, 'slave/reference', qos)
         self.pub_force = self.create_publisher(WrenchStamped, 'master/force_reference', qos)
@@ -41,10 +49,17 @@ class TeleopCoordinator(Node, NodeBase):
         self.counters.update(references=0, force_references=0)
 
     def _on_master(self, msg):
-        if len(msg.position) != 1 or not finite(msg.position[0]):
-            self.reject('master joint_states needs one finite position')
+        if len(msg.position) != 1:
+            self.reject('master joint_states needs one position')
             return
-        t = self.clock.seconds(stamp_to_ns(msg.header.stamp))
+        reason = self.bounds.joint_state(msg.position[0], 0.0, 0.0)
+        if reason:
+            self.reject('master ' + reason)
+            return
+        t_ns = self.checked_stamp(self.gate_master, msg.header.stamp)
+        if t_ns is None:
+            return
+        t = self.clock.seconds(t_ns)
         r = self.coord.slave_reference(t, msg.position[0])
         self.m_ref.header.stamp = msg.header.stamp
         pt = self.point
@@ -55,8 +70,11 @@ class TeleopCoordinator(Node, NodeBase):
 
     def _on_slave(self, msg):
         f = msg.wrench.force.x
-        if not finite(f):
-            self.reject('slave load_cell is not finite')
+        reason = self.bounds.force('slave load_cell', f)
+        if reason:
+            self.reject(reason)
+            return
+        if self.checked_stamp(self.gate_slave, msg.header.stamp) is None:
             return
         self.m_force.header.stamp = msg.header.stamp
         self.m_force.wrench.force.x = self.coord.master_force_reference(f)

@@ -1,0 +1,168 @@
+"""
+Safe states, stamp gates, sensor plausibility and soft position limits (issue 5).
+
+Plain Python, no ROS: the nodes wrap these, tests drive them directly.  Time is an
+argument everywhere (integer ns for stamps, float s elsewhere).
+
+- :data:`SAFE_DUTY` is mode M1 (Table I: every valve closed, both chambers sealed),
+  :data:`CLOSED_VALVES` its U1..U4.  Every watchdog and limit falls back to it.
+- :class:`StampGate` accepts a stream's header stamps only fresh and in order:
+  realtime against the receiver's clock (``max_age`` / ``max_lead``), lockstep on
+  the sample grid and ahead of the last answered sample.
+- :class:`SensorBounds` rejects finite values no rig produces (a position far off
+  the stroke, a pressure above ``max_pressure``), before they reach a law's filters.
+- :class:`SoftLimit` latches when the piston leaves the soft window
+  ``[-l/2 + margin, l/2 - margin]`` and clears once it is back inside by the
+  hysteresis, or on request (then it re-trips only if the excursion grows).
+"""
+
+import math
+
+SAFE_DUTY = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+CLOSED_VALVES = (0, 0, 0, 0)
+
+#: Lockstep: a stamp more than this many samples past the last answered one cannot
+#: be live (nothing of sample k + 2 exists before sample k was answered).
+LOCKSTEP_LEAD = 2
+
+
+class StampGate:
+    """
+    Header-stamp checks of one input stream.
+
+    ``check(t_ns, now_ns, floor_ns)`` returns '' or the reason the stamp is
+    refused; ``accept(t_ns)`` records an accepted stamp.  ``floor_ns`` is the last
+    sample the receiver answered (lockstep) and defaults to the last accepted stamp.
+    """
+
+    def __init__(self, topic, dt_ns, lockstep, max_age, max_lead):
+        self.topic = topic
+        self.dt_ns = int(dt_ns)
+        self.lockstep = lockstep
+        self.max_age_ns = int(max_age * 1e9)
+        self.max_lead_ns = int(max_lead * 1e9)
+        self.last = None
+
+    def check(self, t_ns, now_ns=None, floor_ns=None):
+        """Return '' if a message stamped t_ns (int ns) may be used, else the reason."""
+        floor = self.last if floor_ns is None else floor_ns
+        if t_ns < 0:
+            return f'{self.topic} stamp {t_ns} ns is negative'
+        if self.lockstep:
+            if t_ns % self.dt_ns:
+                return f'{self.topic} stamp {t_ns} ns is off the sample grid'
+            if floor is not None and floor >= 0:
+                if t_ns <= floor:
+                    return f'{self.topic} stamp {t_ns} ns is stale (answered {floor} ns)'
+                if t_ns > floor + LOCKSTEP_LEAD * self.dt_ns:
+                    return f'{self.topic} stamp {t_ns} ns is ahead of the lockstep chain'
+            return ''
+        if now_ns is not None:
+            age = now_ns - t_ns
+            if age > self.max_age_ns:
+                return f'{self.topic} stamp is stale ({age * 1e-6:.1f} ms old)'
+            if -age > self.max_lead_ns:
+                return f'{self.topic} stamp is {-age * 1e-6:.1f} ms in the future'
+        if floor is not None:
+            if t_ns == floor:
+                return f'{self.topic} stamp duplicates the previous one'
+            if t_ns < floor:
+                return f'{self.topic} stamp is out of order ({(floor - t_ns) * 1e-6:.1f} ms back)'
+        return ''
+
+    def accept(self, t_ns):
+        """Record t_ns as the stream's newest accepted stamp."""
+        self.last = t_ns
+
+
+class SensorBounds:
+    """Plausibility ranges of sensor values (``safety.*`` and the model stroke l)."""
+
+    def __init__(self, safety, stroke=2.0):
+        self.y_max = stroke / 2 + safety.position_slack
+        self.p_max = safety.max_pressure
+        self.v_max = safety.max_speed
+        self.f_max = safety.max_force
+
+    def joint_state(self, y, v, tau):
+        """Return '' or why position y (m), velocity v (m/s), effort tau (N) are refused."""
+        if not (math.isfinite(y) and math.isfinite(v) and math.isfinite(tau)):
+            return 'joint_states has a non-finite value'
+        if abs(y) > self.y_max:
+            return f'joint_states position {y} m is outside +-{self.y_max} m'
+        if abs(v) > self.v_max:
+            return f'joint_states velocity {v} m/s exceeds {self.v_max} m/s'
+        if abs(tau) > self.f_max:
+            return f'joint_states effort {tau} N exceeds {self.f_max} N'
+        return ''
+
+    def pressure(self, name, p):
+        """Return '' or why chamber pressure p (Pa, absolute) is refused."""
+        if not math.isfinite(p) or p <= 0.0 or p > self.p_max:
+            return f'{name} {p} Pa is not a pressure in (0, {self.p_max}] Pa'
+        return ''
+
+    def force(self, name, f):
+        """Return '' or why force f (N) is refused."""
+        if not math.isfinite(f) or abs(f) > self.f_max:
+            return f'{name} {f} N is not a force within +-{self.f_max} N'
+        return ''
+
+
+class SoftLimit:
+    """
+    Latched soft position limits [low, high] (m) with hysteresis.
+
+    ``update(y)`` returns True while the loop must hold its safe state.  It trips
+    when y leaves the window and clears by itself once y is back inside by
+    ``hysteresis``; ``clear(y)`` releases it at once (the law may then pull the
+    piston back), and it trips again if the excursion grows by ``hysteresis``.
+    """
+
+    def __init__(self, low, high, hysteresis):
+        if not low < high:
+            raise ValueError(f'soft limits need low < high, got [{low}, {high}] m')
+        if hysteresis < 0 or 2 * hysteresis >= high - low:
+            raise ValueError(f'soft-limit hysteresis {hysteresis} m does not fit the window')
+        self.low, self.high, self.hysteresis = low, high, hysteresis
+        self.tripped = False
+        self.released_at = None     # excursion (m) when cleared outside the window
+        self.trips = 0
+
+    @classmethod
+    def from_params(cls, safety, stroke):
+        """Return the limits at +-(l/2 - safety.soft_limit_margin)."""
+        half = stroke / 2 - safety.soft_limit_margin
+        return cls(-half, half, safety.soft_limit_hysteresis)
+
+    def excursion(self, y):
+        """Return how far (m) y lies outside the window (0 inside)."""
+        return max(self.low - y, y - self.high, 0.0)
+
+    def update(self, y):
+        """Take position y (m); return True while tripped."""
+        e = self.excursion(y)
+        if self.tripped:
+            if self.low + self.hysteresis <= y <= self.high - self.hysteresis:
+                self.tripped = False
+        elif self.released_at is not None:
+            if e == 0.0:
+                self.released_at = None
+            elif e > self.released_at + self.hysteresis:
+                self._trip()
+        elif e > 0.0:
+            self._trip()
+        return self.tripped
+
+    def _trip(self):
+        self.tripped = True
+        self.released_at = None
+        self.trips += 1
+
+    def clear(self, y):
+        """Release a tripped limit at position y; return what was done."""
+        if not self.tripped:
+            return 'soft limit not tripped'
+        self.tripped = False
+        self.released_at = self.excursion(y)
+        return f'soft limit released at y = {y:.4f} m'

@@ -1,0 +1,161 @@
+"""
+What the position and force controller nodes share: inputs, outputs and safety.
+
+:class:`ControllerNode` owns the checked inputs (nodes/inputs.py), the duty_cycle
+and controller_state publishers, and the safety layer around the law's step:
+
+- soft position limits (core.safety.SoftLimit) -> duty M1, fault ``soft_limit``
+  (latched; ``~/clear_fault``, std_srvs/srv/Trigger, releases it);
+- a law output that is not a valid duty vector -> M1, fault ``law_output_invalid``;
+- realtime: no complete sensor sample for ``safety.sensor_timeout`` -> M1 repeated
+  every ``timeout / 5`` (at most 10 ms), fault ``no_sensor_data``.
+
+After any fault the law restarts from fresh state (filters, integrators) on the
+next good sample: a law that missed samples holds stale derivatives.
+"""
+
+import time
+
+from rclpy.node import Node
+
+from .common import check_duty, data_qos, NodeBase, SampleTime
+from .inputs import ActuatorInputs
+from .params import NodeParams
+from ..core.safety import SAFE_DUTY, SoftLimit
+from ..core.validation import Watchdog
+
+DUTY_LABEL = 'mode:M1,M2,M3,M4,M5,M6,M7,M8,M9'
+STATE_LABEL = 'state:u,s,f,b6,b7,profile'
+
+
+def multiarray(label, size, cls):
+    """Return a 1-D multi-array message of ``cls`` with a labelled layout."""
+    from std_msgs.msg import MultiArrayDimension
+    msg = cls()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=size)]
+    return msg
+
+
+class ControllerNode(Node, NodeBase):
+    """
+    A controller node: subclasses give ``make_law()`` and the reference input.
+
+    ``node_kwargs`` go to rclpy's Node (e.g. ``parameter_overrides`` in tests).
+    """
+
+    def __init__(self, name, reference_type, reference_topic, parse_reference,
+                 **node_kwargs):
+        super().__init__(name, **node_kwargs)
+        self.setup_common()
+        from std_msgs.msg import Float64MultiArray
+        from std_srvs.srv import Trigger
+        self.p = NodeParams(self, name)
+        self.p.on_change = self._on_params_guarded
+        self.p.on_value = self._on_value
+        g = self.p.groups
+        mode = self.p['clock_mode']
+        self.lockstep = mode == 'lockstep'
+        self.dt = g['pwm'].sample_period
+        self.clock = SampleTime(self.dt, self.lockstep)
+        safety = g['safety']
+        self.soft_limit = SoftLimit.from_params(safety, g['model'].stroke)
+        self.watchdog = Watchdog(safety.sensor_timeout)
+        self.law = self.make_law()
+        self._law_stale = False
+        qos = data_qos(mode)
+        self.pub_duty = self.create_publisher(Float64MultiArray, 'duty_cycle', qos)
+        self.pub_state = self.create_publisher(Float64MultiArray, 'controller_state', qos)
+        self.m_duty = multiarray(DUTY_LABEL, 9, Float64MultiArray)
+        self.m_safe = multiarray(DUTY_LABEL, 9, Float64MultiArray)
+        self.m_safe.data = list(SAFE_DUTY)
+        self.m_state = multiarray(STATE_LABEL, 6, Float64MultiArray)
+        self.publish_state = self.p['publish_state']
+        self.counters.update(safe_samples=0, law_resets=0)
+        self.inputs = ActuatorInputs(self, qos, reference_type, reference_topic,
+                                     parse_reference, self._on_sample, self.lockstep,
+                                     safety, g['model'].stroke, self.dt)
+        self.create_service(Trigger, '~/clear_fault', self._on_clear_fault)
+        if not self.lockstep:
+            self.steady_timer(min(0.01, safety.sensor_timeout / 5), self._watchdog_check)
+
+    # --- subclass hooks --------------------------------------------------------------
+    def make_law(self):
+        """Return a fresh law object from the current parameters."""
+        raise NotImplementedError
+
+    def on_params(self, group, new):
+        """Apply a validated parameter group change to the running law."""
+
+    def _on_params_guarded(self, group, new):
+        if group == 'safety':
+            self.watchdog.timeout = new.sensor_timeout
+            limit = SoftLimit.from_params(new, self.p.groups['model'].stroke)
+            self.soft_limit.low, self.soft_limit.high = limit.low, limit.high
+            self.soft_limit.hysteresis = limit.hysteresis
+            return
+        self.on_params(group, new)
+
+    def _on_value(self, name, value):
+        if name == 'publish_state':
+            self.publish_state = value
+
+    # --- the sample step -------------------------------------------------------------
+    def publish_safe(self):
+        """Publish duty M1 (every valve closed) in place of the law's output."""
+        self.pub_duty.publish(self.m_safe)
+        self.counters['safe_samples'] += 1
+
+    def _on_sample(self, t_ns):
+        t = self.clock.seconds(t_ns)
+        if not self.lockstep:
+            self.watchdog.feed(time.monotonic())
+            self.clear_fault('no_sensor_data')
+        y = self.inputs.y
+        if self.soft_limit.update(y):
+            self.set_fault('soft_limit', f'y = {y:.4f} m left the soft window '
+                           f'[{self.soft_limit.low:.4f}, {self.soft_limit.high:.4f}] m')
+            self._law_stale = True
+            self.publish_safe()
+            self.counters['samples'] += 1
+            return
+        self.clear_fault('soft_limit')
+        if self._law_stale:
+            self.law = self.make_law()
+            self._law_stale = False
+            self.counters['law_resets'] += 1
+        out = self.law.step(t, self.inputs.measurement(t), self.inputs.ref)
+        reason = check_duty(out.duty)
+        if reason:
+            self.set_fault('law_output_invalid', reason)
+            self._law_stale = True
+            self.publish_safe()
+            self.counters['samples'] += 1
+            return
+        self.clear_fault('law_output_invalid')
+        self.m_duty.data = out.duty
+        self.pub_duty.publish(self.m_duty)
+        if self.publish_state:
+            self.m_state.data = [out.u, out.s, out.f, out.b6, out.b7, float(out.profile)]
+            self.pub_state.publish(self.m_state)
+        self.counters['samples'] += 1
+
+    def _watchdog_check(self):
+        now = time.monotonic()
+        wd = self.watchdog
+        if wd.last is None or not wd.expired(now):
+            return
+        if 'no_sensor_data' not in self.faults:
+            self.counters['watchdog_trips'] += 1
+            self._law_stale = True
+            self.set_fault('no_sensor_data', f'no complete sensor sample for more than '
+                           f'{wd.timeout:.3f} s: holding M1')
+        self.publish_safe()
+
+    def _on_clear_fault(self, request, response):
+        """Release a latched soft limit (std_srvs/Trigger)."""
+        response.message = self.soft_limit.clear(self.inputs.y)
+        response.success = not self.soft_limit.tripped
+        if response.success:
+            self.clear_fault('soft_limit')
+        self.get_logger().info(f'clear_fault: {response.message}')
+        return response

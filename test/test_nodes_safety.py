@@ -1,0 +1,272 @@
+"""
+The nodes' safety layer in-process: settle after a restart, watchdogs, soft limits.
+
+In-process rclpy nodes (own domain id, localhost discovery, never spun); their
+callbacks are called directly and their publishers captured.  What is checked:
+a lockstep controller that joins a running graph answers only the newest sample
+of the replayed history; stale and out-of-order stamps never reach the law; the
+realtime watchdogs of controller and scheduler put out the all-closed state and
+an ERROR, and recover on the next good input; the soft limit holds M1 until it is
+released; an invalid law output never leaves the node; bad parameters are refused
+at start-up and at run time and change nothing.
+"""
+
+import math
+import os
+import time
+
+from pneumatic_pwm_ctrl.core.params import ParameterError
+from pneumatic_pwm_ctrl.core.safety import CLOSED_VALVES, SAFE_DUTY
+from pneumatic_pwm_ctrl.core.validation import check_duty
+from pneumatic_pwm_ctrl.nodes.harness import pick_domain_id
+import pytest
+import rclpy
+
+DT_NS = 2_000_000
+
+
+@pytest.fixture(scope='module')
+def ros():
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    rclpy.init(domain_id=pick_domain_id())
+    yield
+    rclpy.try_shutdown()
+
+
+def _param(name, value):
+    from rclpy.parameter import Parameter
+    return Parameter(name, value=value)
+
+
+def _stamp(msg, t_ns):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
+    return msg
+
+
+def _feed(node, t_ns, y=0.0, y_d=0.01, only=None):
+    """Call the controller's input callbacks with one consistent sample stamped t_ns."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import FluidPressure, JointState
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    inp = node.inputs
+    ref = JointTrajectory(points=[JointTrajectoryPoint(positions=[y_d], velocities=[0.0],
+                                                       accelerations=[0.0], effort=[0.0])])
+    calls = {
+        'pressure_p': (inp._on_pp, FluidPressure(fluid_pressure=2.0e5)),
+        'pressure_n': (inp._on_pn, FluidPressure(fluid_pressure=2.0e5)),
+        'load_cell': (inp._on_lc, WrenchStamped()),
+        'reference': (inp._on_ref, ref),
+        'joint_states': (inp._on_js, JointState(position=[y], velocity=[0.0], effort=[0.0])),
+    }
+    for name, (cb, msg) in calls.items():
+        if only is None or name in only:
+            cb(_stamp(msg, t_ns))
+
+
+def _capture(pub):
+    sent = []
+    pub.publish = lambda msg: sent.append(list(msg.data))
+    return sent
+
+
+def _realtime():
+    return [_param('clock_mode', 'realtime')]
+
+
+def test_lockstep_controller_joining_a_running_graph_answers_only_the_newest_sample(ros):
+    from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    ctrl = PositionController()
+    try:
+        sent = _capture(ctrl.pub_duty)
+        for k in range(200, 205):                 # replayed history of samples 200..204
+            _feed(ctrl, k * DT_NS)
+        assert sent == [] and ctrl.inputs.settling
+        ctrl.inputs._settle_check()               # not quiet yet: nothing happens
+        assert sent == []
+        ctrl.inputs._last_input = time.monotonic() - 1.0
+        ctrl.inputs._settle_check()
+        assert len(sent) == 1 and ctrl.inputs.done == 204 * DT_NS
+        rejected = ctrl.counters['rejected']
+        _feed(ctrl, 203 * DT_NS)                  # history that arrives late: stale
+        assert len(sent) == 1 and ctrl.counters['rejected'] == rejected + 5
+        _feed(ctrl, 205 * DT_NS)                  # the live next sample
+        assert len(sent) == 2 and ctrl.inputs.done == 205 * DT_NS
+        _feed(ctrl, 205 * DT_NS + 1000)           # off the sample grid
+        _feed(ctrl, 230 * DT_NS)                  # far ahead of the chain
+        assert len(sent) == 2
+        assert any('grid' in c for c in ctrl.rejections)
+        assert any('ahead' in c for c in ctrl.rejections)
+    finally:
+        ctrl.destroy_node()
+
+
+def test_realtime_controller_watchdog_holds_m1_and_recovers(ros):
+    from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    ctrl = PositionController(parameter_overrides=_realtime())
+    try:
+        sent = _capture(ctrl.pub_duty)
+        diag = _capture_diag(ctrl)
+        ctrl._watchdog_check()                    # never fed: not a fault yet
+        assert sent == [] and not ctrl.faults
+        now = ctrl.wall_ns()
+        _feed(ctrl, now)
+        assert len(sent) == 1 and check_duty(sent[0]) == ''
+        ctrl.watchdog.last -= 1.0                 # one second without a sample
+        ctrl._watchdog_check()
+        ctrl._watchdog_check()
+        assert sent[1:] == [list(SAFE_DUTY)] * 2
+        assert 'no_sensor_data' in ctrl.faults and ctrl.counters['watchdog_trips'] == 1
+        assert diag[-1][0] == 2 and 'no_sensor_data' in diag[-1][1]['faults']
+        _feed(ctrl, ctrl.wall_ns())
+        assert not ctrl.faults and ctrl.counters['law_resets'] == 1
+        assert diag[-1][0] == 0 and diag[-1][1]['faults'] == ''
+        n = len(sent)
+        _feed(ctrl, ctrl.wall_ns() - 200_000_000)   # 200 ms old: stale, rejected
+        _feed(ctrl, ctrl.wall_ns() + 100_000_000)   # 100 ms ahead: rejected
+        assert len(sent) == n
+        assert any('stale' in c for c in ctrl.rejections)
+        assert any('future' in c for c in ctrl.rejections)
+        _feed(ctrl, ctrl.wall_ns())
+        assert len(sent) == n + 1
+    finally:
+        ctrl.destroy_node()
+
+
+def _capture_diag(node):
+    """Capture (level, {key: value}) of every /diagnostics publication of a node."""
+    out = []
+
+    def publish(arr):
+        st = arr.status[0]
+        out.append((st.level[0] if isinstance(st.level, bytes) else st.level,
+                    {kv.key: kv.value for kv in st.values}))
+    node._diag_pub.publish = publish
+    return out
+
+
+def test_realtime_controller_needs_fresh_inputs_besides_joint_states(ros):
+    from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    ctrl = PositionController(parameter_overrides=_realtime())
+    try:
+        sent = _capture(ctrl.pub_duty)
+        _feed(ctrl, ctrl.wall_ns() - 10_000_000)      # all inputs 10 ms old: fresh
+        assert len(sent) == 1
+        _feed(ctrl, ctrl.wall_ns(), only=('joint_states',))   # the others 10 ms older
+        assert len(sent) == 2 and ctrl.counters['incomplete_samples'] == 0
+        time.sleep(0.06)
+        _feed(ctrl, ctrl.wall_ns(), only=('joint_states',))   # the others > 50 ms older
+        assert len(sent) == 2
+        assert ctrl.counters['incomplete_samples'] >= 1
+    finally:
+        ctrl.destroy_node()
+
+
+def test_soft_limit_holds_m1_until_released(ros):
+    from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    from std_srvs.srv import Trigger
+    ctrl = PositionController()
+    ctrl.inputs.settling = False
+    try:
+        sent = _capture(ctrl.pub_duty)
+        _feed(ctrl, 0, y=0.0)
+        assert sent[-1] != list(SAFE_DUTY)
+        _feed(ctrl, DT_NS, y=0.047)                  # past the +46 mm soft limit
+        assert sent[-1] == list(SAFE_DUTY) and 'soft_limit' in ctrl.faults
+        _feed(ctrl, 2 * DT_NS, y=0.045)              # inside, but not by the hysteresis
+        assert sent[-1] == list(SAFE_DUTY)
+        res = ctrl._on_clear_fault(Trigger.Request(), Trigger.Response())
+        assert res.success and 'released' in res.message
+        _feed(ctrl, 3 * DT_NS, y=0.045)
+        assert sent[-1] != list(SAFE_DUTY) and not ctrl.faults
+        assert ctrl.counters['law_resets'] == 1
+        _feed(ctrl, 4 * DT_NS, y=-0.05)              # the other end stop
+        assert sent[-1] == list(SAFE_DUTY)
+        _feed(ctrl, 5 * DT_NS, y=0.0)                # back well inside: clears itself
+        assert sent[-1] != list(SAFE_DUTY) and not ctrl.faults
+    finally:
+        ctrl.destroy_node()
+
+
+def test_invalid_law_output_never_leaves_the_controller(ros):
+    from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    ctrl = PositionController()
+    ctrl.inputs.settling = False
+    try:
+        sent = _capture(ctrl.pub_duty)
+        real_step = ctrl.law.step
+
+        def broken(t, m, ref):
+            out = real_step(t, m, ref)
+            return out._replace(duty=[math.nan] * 9)
+        ctrl.law.step = broken
+        _feed(ctrl, 0)
+        assert sent == [list(SAFE_DUTY)] and 'law_output_invalid' in ctrl.faults
+        _feed(ctrl, DT_NS)                           # a fresh law replaced the broken one
+        assert check_duty(sent[-1]) == '' and not ctrl.faults
+    finally:
+        ctrl.destroy_node()
+
+
+def test_realtime_scheduler_watchdog_closes_every_valve_and_recovers(ros):
+    from pneumatic_pwm_ctrl.nodes.pwm_scheduler import PwmSchedulerNode
+    from std_msgs.msg import Float64MultiArray
+    sched = PwmSchedulerNode(parameter_overrides=_realtime())
+    try:
+        sent = _capture(sched.pub)
+        duty = Float64MultiArray(data=[0.4, 0, 0, 0, 0, 0.6, 0, 0, 0])
+        sched._on_duty(duty)
+        assert len(sent) == 1
+        sched.watchdog.last -= 1.0
+        sched._watchdog_check()
+        assert sent[-1] == list(CLOSED_VALVES) and 'no_duty_cycle' in sched.faults
+        sched._on_duty(Float64MultiArray(data=[math.nan] * 9))    # bad: still tripped
+        assert 'no_duty_cycle' in sched.faults
+        sched._on_duty(Float64MultiArray(data=[0, 0, 0, 0, 0, 1.0, 0, 0, 0]))   # M6
+        assert not sched.faults and sched.counters['watchdog_trips'] == 1
+        assert sent[-1] != list(CLOSED_VALVES)
+    finally:
+        sched.destroy_node()
+
+
+def test_rejections_counted_per_cause(ros):
+    from pneumatic_pwm_ctrl.nodes.pwm_scheduler import PwmSchedulerNode
+    from std_msgs.msg import Float64MultiArray
+    sched = PwmSchedulerNode()
+    try:
+        for v in (1.5, 2.5, 3.5):
+            sched._on_duty(Float64MultiArray(data=[v] + [0.0] * 8))
+        sched._on_duty(Float64MultiArray(data=[1.0]))
+        assert sched.counters['rejected'] == 4
+        assert sorted(sched.rejections.values()) == [1, 3]
+        level, _ = sched.diagnostic_level()
+        assert level == 1
+        sched.publish_diagnostics()
+        assert sched.diagnostic_level()[0] == 0     # WARN only for fresh rejections
+    finally:
+        sched.destroy_node()
+
+
+@pytest.mark.parametrize('node_cls, name, value, words', [
+    ('position_controller.PositionController', 'safety.sensor_timeout', 0.0,
+     'sensor_timeout'),
+    ('plant_sim.PlantSim', 'plant.supply_pressure', 5e4, 'above'),
+    ('plant_sim.PlantSim', 'plant.mass', -1.0, 'mass'),
+    ('pwm_scheduler.PwmSchedulerNode', 'safety.duty_timeout', -1.0, 'duty_timeout'),
+])
+def test_bad_parameters_refused_at_start_and_at_run_time(ros, node_cls, name, value, words):
+    import importlib
+    from rclpy.exceptions import InvalidParameterValueException
+    mod, cls = node_cls.split('.')
+    cls = getattr(importlib.import_module(f'pneumatic_pwm_ctrl.nodes.{mod}'), cls)
+    with pytest.raises((ParameterError, InvalidParameterValueException)) as exc:
+        cls(parameter_overrides=[_param(name, value)])
+    assert name.split('.')[1] in str(exc.value) or words in str(exc.value)
+    node = cls()
+    try:
+        before = node.get_parameter(name).value
+        res = node.set_parameters([_param(name, value)])[0]
+        assert not res.successful and res.reason
+        assert node.get_parameter(name).value == before
+        assert node.p.groups[name.split('.')[0]].to_dict()[name.split('.')[1]] == before
+    finally:
+        node.destroy_node()
