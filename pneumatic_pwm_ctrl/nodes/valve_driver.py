@@ -161,11 +161,12 @@ def _make_node():
                 self.reject(reason)
             else:
                 self.counters['samples'] += 1
+                self.clear_fault('no_valve_command')
 
         def _watchdog(self):
             if self.logic.check_watchdog():
-                self.get_logger().warning('watchdog: no valve_command, all valves closed',
-                                          throttle_duration_sec=1.0)
+                self.set_fault('no_valve_command', f'no valid valve_command for more than '
+                               f'{self.logic.timeout:.3f} s: every valve closed')
 
         def diagnostic_values(self):
             out = super().diagnostic_values()
