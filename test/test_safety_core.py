@@ -131,3 +131,24 @@ def test_plant_interlock_refuses_forbidden_or_malformed_valves(bad):
     ref = PneumaticPlant()      # never commanded: the refused command changed nothing
     ref.advance(0.01)
     assert plant.measure(0.01) == ref.measure(0.01)
+
+
+def test_offline_runner_holds_m1_at_the_soft_limit():
+    """A reference past the soft window: the loop stops at the limit, not at the end stop."""
+    import numpy as np
+    from pneumatic_pwm_ctrl.core.experiment import run_position
+    from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+    from pneumatic_pwm_ctrl.core.safety import SAFE_DUTY
+    sc = load_scenario('E1')
+    sc.duration = 1.5
+    sc.reference = {'kind': 'steps', 'levels': [0.049], 'hold': 10.0}
+    d = run_position(sc, 'MBC7', 0).actuators['actuator'].data
+    y, duty = d['y_true'], d['duty']
+    crossed = int(np.argmax(y > 0.046))
+    assert crossed > 0, 'the step never reached the soft limit'
+    held = np.all(duty[crossed + 1:] == np.array(SAFE_DUTY), axis=1)
+    assert held.all(), 'after the trip every sample is M1'
+    assert y.max() < 0.05 - 1e-4, f'hit the end stop: max y {y.max()}'
+    sc.params = dict(sc.params, safety={'soft_limit_margin': 0.0, 'soft_limit_hysteresis': 0.0})
+    d0 = run_position(sc, 'MBC7', 0).actuators['actuator'].data
+    assert not np.all(d0['duty'][crossed + 1:] == np.array(SAFE_DUTY), axis=1).all()

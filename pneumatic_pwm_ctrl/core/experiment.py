@@ -3,7 +3,8 @@ Closed-loop runners for the scenarios (offline: plant + law + PWM, no ROS).
 
 The loop order per sample k at t_k = k T_s is the one the ROS graph follows in
 lockstep: plant measures -> reference -> law -> scheduler -> plant.command(t_k) ->
-plant.advance(t_{k+1}).  Runs stop cleanly on KeyboardInterrupt and keep what was
+plant.advance(t_{k+1}); every law runs behind the same core.safety.GuardedLaw (soft
+position limits, output check) as in the controller nodes.  Runs stop cleanly on KeyboardInterrupt and keep what was
 simulated (``interrupted`` is then True).
 """
 
@@ -18,6 +19,7 @@ from .plant import PneumaticPlant
 from .position import make_position_controller, pwm_slots_for
 from .pwm import make_scheduler
 from .references import make_reference
+from .safety import GuardedLaw, SoftLimit
 from .scenarios import make_disturbance
 from .teleop import Coordinator, HandImpedance, OperatorIntent
 
@@ -82,9 +84,13 @@ def run_position(scenario, controller='MBC7', seed=0, progress=None):
     plant_p = scenario.build('plant')
     pwm_p = scenario.build('pwm')
     dt = pwm_p.sample_period
-    ctrl = make_position_controller(controller, 1.0 / dt, scenario.build('mbc'),
-                                    scenario.build('sc'), scenario.build('model'),
-                                    scenario.build('estimator'), scenario.build('stiffness'))
+    model = scenario.build('model')
+    ctrl = GuardedLaw(
+        lambda: make_position_controller(controller, 1.0 / dt, scenario.build('mbc'),
+                                         scenario.build('sc'), model,
+                                         scenario.build('estimator'),
+                                         scenario.build('stiffness')),
+        SoftLimit.from_params(scenario.build('safety'), model.stroke))
     sched = make_scheduler(pwm_p, pwm_slots_for(controller, pwm_p.period_slots))
     ref = make_reference(scenario.reference)
     disturbance = make_disturbance(scenario.disturbance)
@@ -99,7 +105,7 @@ def run_position(scenario, controller='MBC7', seed=0, progress=None):
             t = k * dt
             meas = plant.measure(t)
             r = ref.sample(t)
-            out = ctrl.step(t, meas, r)
+            out = ctrl.step(t, meas, r)[0]
             valves = sched.step(t, out.duty)
             plant.command(t, valves)
             trace.record(k, meas, plant.x, r, out, valves)
@@ -118,7 +124,8 @@ def run_position(scenario, controller='MBC7', seed=0, progress=None):
                                scenario.amplitude) if trace.n > 1 else {}
     metrics.update(simulated_s=trace.n * dt, wall_s=wall)
     params = {g: scenario.build(g).to_dict() for g in ('plant', 'model', 'mbc', 'sc',
-                                                       'estimator', 'pwm', 'stiffness')}
+                                                       'estimator', 'pwm', 'stiffness',
+                                                       'safety')}
     return RunResult(scenario.name, controller, seed, t, {'actuator': trace}, metrics,
                      params, interrupted, wall)
 
@@ -135,9 +142,14 @@ def run_teleop(scenario, controller='MBC7', seed=0, progress=None):
     op = scenario.build('operator')
     hand = HandImpedance(op, OperatorIntent(op, scenario.duration))
     coord = Coordinator(1.0 / dt)
-    fctrl = ForceController(n_modes, scenario.build('force'), scenario.build('model'), 1.0 / dt)
-    pctrl = make_position_controller(f'MBC{n_modes}', 1.0 / dt, scenario.build('mbc'),
-                                     None, scenario.build('model'), scenario.build('estimator'))
+    model, safety = scenario.build('model'), scenario.build('safety')
+    fctrl = GuardedLaw(
+        lambda: ForceController(n_modes, scenario.build('force'), model, 1.0 / dt),
+        SoftLimit.from_params(safety, model.stroke))
+    pctrl = GuardedLaw(
+        lambda: make_position_controller(f'MBC{n_modes}', 1.0 / dt, scenario.build('mbc'),
+                                         None, model, scenario.build('estimator')),
+        SoftLimit.from_params(safety, model.stroke))
     msched = make_scheduler(pwm_p, 1)
     ssched = make_scheduler(pwm_p)
     n = int(round(scenario.duration / dt))
@@ -154,8 +166,8 @@ def run_teleop(scenario, controller='MBC7', seed=0, progress=None):
             f_h = hand.force(t, mm.y, mm.velocity)
             r_s = coord.slave_reference(t, mm.y)
             tau_d = coord.master_force_reference(ms.force)
-            out_m = fctrl.step(t, mm, tau_d)
-            out_s = pctrl.step(t, ms, r_s)
+            out_m = fctrl.step(t, mm, tau_d)[0]
+            out_s = pctrl.step(t, ms, r_s)[0]
             v_m = msched.step(t, out_m.duty)
             v_s = ssched.step(t, out_s.duty)
             master.command(t, v_m)
@@ -181,7 +193,7 @@ def run_teleop(scenario, controller='MBC7', seed=0, progress=None):
     metrics.update(simulated_s=tm.n * dt, wall_s=wall)
     params = {g: scenario.build(g).to_dict() for g in ('master_plant', 'slave_plant', 'model',
                                                        'mbc', 'force', 'estimator', 'pwm',
-                                                       'operator')}
+                                                       'operator', 'safety')}
     return RunResult(scenario.name, f'MBC{n_modes}', seed, t, {'master': tm, 'slave': ts},
                      metrics, params, interrupted, wall)
 

@@ -14,9 +14,14 @@ argument everywhere (integer ns for stamps, float s elsewhere).
 - :class:`SoftLimit` latches when the piston leaves the soft window
   ``[-l/2 + margin, l/2 - margin]`` and clears once it is back inside by the
   hysteresis, or on request (then it re-trips only if the excursion grows).
+- :class:`GuardedLaw` is a law's step behind the soft limit and the output check,
+  the same object in the controller nodes and in the offline runner.
 """
 
 import math
+
+from .position import ControlOutput
+from .validation import check_duty
 
 SAFE_DUTY = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 CLOSED_VALVES = (0, 0, 0, 0)
@@ -166,3 +171,49 @@ class SoftLimit:
         self.tripped = False
         self.released_at = self.excursion(y)
         return f'soft limit released at y = {y:.4f} m'
+
+
+#: The law output reported while the safe state replaces the law (M1, profile 1).
+SAFE_OUTPUT = ControlOutput(SAFE_DUTY, 0.0, math.nan, math.nan, 0.0, 0.0, 1)
+
+
+class GuardedLaw:
+    """
+    A position or force law behind the soft limit and the output check.
+
+    ``step(t, meas, ref)`` returns ``(out, fault, reason)``: the law's ControlOutput
+    and ``''`` normally; :data:`SAFE_OUTPUT` (duty M1), the fault name
+    (``soft_limit`` or ``law_output_invalid``) and why, when the safe state replaces
+    the law.  After a safe-state sample, or after ``invalidate()`` (a watchdog saw
+    samples missing), the next good sample starts a fresh law from ``make_law()``:
+    a law that skipped samples holds stale filters and derivatives.
+    """
+
+    def __init__(self, make_law, soft_limit=None):
+        self.make_law = make_law
+        self.law = make_law()
+        self.soft_limit = soft_limit
+        self.stale = False
+        self.resets = 0
+
+    def invalidate(self):
+        """Restart the law from fresh state on the next good sample."""
+        self.stale = True
+
+    def step(self, t, meas, ref):
+        """Run one sample at time t (s); see the class docstring for the result."""
+        lim = self.soft_limit
+        if lim is not None and lim.update(meas.y):
+            self.stale = True
+            return SAFE_OUTPUT, 'soft_limit', (
+                f'y = {meas.y:.4f} m left the soft window [{lim.low:.4f}, {lim.high:.4f}] m')
+        if self.stale:
+            self.law = self.make_law()
+            self.stale = False
+            self.resets += 1
+        out = self.law.step(t, meas, ref)
+        reason = check_duty(out.duty)
+        if reason:
+            self.stale = True
+            return SAFE_OUTPUT, 'law_output_invalid', reason
+        return out, '', ''

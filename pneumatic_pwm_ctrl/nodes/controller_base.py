@@ -18,10 +18,10 @@ import time
 
 from rclpy.node import Node
 
-from .common import check_duty, data_qos, NodeBase, SampleTime
+from .common import data_qos, NodeBase, SampleTime
 from .inputs import ActuatorInputs
 from .params import NodeParams
-from ..core.safety import SAFE_DUTY, SoftLimit
+from ..core.safety import GuardedLaw, SAFE_DUTY, SoftLimit
 from ..core.validation import Watchdog
 
 DUTY_LABEL = 'mode:M1,M2,M3,M4,M5,M6,M7,M8,M9'
@@ -60,8 +60,7 @@ class ControllerNode(Node, NodeBase):
         safety = g['safety']
         self.soft_limit = SoftLimit.from_params(safety, g['model'].stroke)
         self.watchdog = Watchdog(safety.sensor_timeout)
-        self.law = self.make_law()
-        self._law_stale = False
+        self.guard = GuardedLaw(self.make_law, self.soft_limit)
         qos = data_qos(mode)
         self.pub_duty = self.create_publisher(Float64MultiArray, 'duty_cycle', qos)
         self.pub_state = self.create_publisher(Float64MultiArray, 'controller_state', qos)
@@ -77,6 +76,11 @@ class ControllerNode(Node, NodeBase):
         self.create_service(Trigger, '~/clear_fault', self._on_clear_fault)
         if not self.lockstep:
             self.steady_timer(min(0.01, safety.sensor_timeout / 5), self._watchdog_check)
+
+    @property
+    def law(self):
+        """Return the running law object (the guard swaps in a fresh one after faults)."""
+        return self.guard.law
 
     # --- subclass hooks --------------------------------------------------------------
     def make_law(self):
@@ -110,34 +114,21 @@ class ControllerNode(Node, NodeBase):
         if not self.lockstep:
             self.watchdog.feed(time.monotonic())
             self.clear_fault('no_sensor_data')
-        y = self.inputs.y
-        if self.soft_limit.update(y):
-            self.set_fault('soft_limit', f'y = {y:.4f} m left the soft window '
-                           f'[{self.soft_limit.low:.4f}, {self.soft_limit.high:.4f}] m')
-            self._law_stale = True
+        out, fault, reason = self.guard.step(t, self.inputs.measurement(t), self.inputs.ref)
+        self.counters['samples'] += 1
+        self.counters['law_resets'] = self.guard.resets
+        if fault:
+            self.set_fault(fault, reason)
             self.publish_safe()
-            self.counters['samples'] += 1
             return
-        self.clear_fault('soft_limit')
-        if self._law_stale:
-            self.law = self.make_law()
-            self._law_stale = False
-            self.counters['law_resets'] += 1
-        out = self.law.step(t, self.inputs.measurement(t), self.inputs.ref)
-        reason = check_duty(out.duty)
-        if reason:
-            self.set_fault('law_output_invalid', reason)
-            self._law_stale = True
-            self.publish_safe()
-            self.counters['samples'] += 1
-            return
-        self.clear_fault('law_output_invalid')
+        if self.faults:
+            self.clear_fault('soft_limit')
+            self.clear_fault('law_output_invalid')
         self.m_duty.data = out.duty
         self.pub_duty.publish(self.m_duty)
         if self.publish_state:
             self.m_state.data = [out.u, out.s, out.f, out.b6, out.b7, float(out.profile)]
             self.pub_state.publish(self.m_state)
-        self.counters['samples'] += 1
 
     def _watchdog_check(self):
         now = time.monotonic()
@@ -146,7 +137,7 @@ class ControllerNode(Node, NodeBase):
             return
         if 'no_sensor_data' not in self.faults:
             self.counters['watchdog_trips'] += 1
-            self._law_stale = True
+            self.guard.invalidate()
             self.set_fault('no_sensor_data', f'no complete sensor sample for more than '
                            f'{wd.timeout:.3f} s: holding M1')
         self.publish_safe()
