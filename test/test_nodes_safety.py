@@ -114,7 +114,7 @@ def test_realtime_controller_watchdog_holds_m1_and_recovers(ros):
         ctrl.watchdog.last -= 1.0                 # one second without a sample
         ctrl._watchdog_check()
         ctrl._watchdog_check()
-        assert sent[1:] == [list(SAFE_DUTY)] * 2
+        assert sent[1:] == [list(SAFE_DUTY)]         # sent once, not repeated
         assert 'no_sensor_data' in ctrl.faults and ctrl.counters['watchdog_trips'] == 1
         assert diag[-1][0] == 2 and 'no_sensor_data' in diag[-1][1]['faults']
         _feed(ctrl, ctrl.wall_ns())
@@ -218,7 +218,8 @@ def test_realtime_scheduler_watchdog_closes_every_valve_and_recovers(ros):
         assert len(sent) == 1
         sched.watchdog.last -= 1.0
         sched._watchdog_check()
-        assert sent[-1] == list(CLOSED_VALVES) and 'no_duty_cycle' in sched.faults
+        sched._watchdog_check()
+        assert sent[1:] == [list(CLOSED_VALVES)] and 'no_duty_cycle' in sched.faults
         sched._on_duty(Float64MultiArray(data=[math.nan] * 9))    # bad: still tripped
         assert 'no_duty_cycle' in sched.faults
         sched._on_duty(Float64MultiArray(data=[0, 0, 0, 0, 0, 1.0, 0, 0, 0]))   # M6

@@ -7,8 +7,10 @@ and controller_state publishers, and the safety layer around the law's step:
 - soft position limits (core.safety.SoftLimit) -> duty M1, fault ``soft_limit``
   (latched; ``~/clear_fault``, std_srvs/srv/Trigger, releases it);
 - a law output that is not a valid duty vector -> M1, fault ``law_output_invalid``;
-- realtime: no complete sensor sample for ``safety.sensor_timeout`` -> M1 repeated
-  every ``timeout / 5`` (at most 10 ms), fault ``no_sensor_data``.
+- realtime: no complete sensor sample for ``safety.sensor_timeout`` -> one duty M1
+  (checked every min(10 ms, timeout / 5)), fault ``no_sensor_data``.  It is sent
+  once, not repeated: the scheduler's and the valves' own watchdogs keep them closed
+  while everything is silent, and a silent graph lets the recorder see the run end.
 
 After any fault the law restarts from fresh state (filters, integrators) on the
 next good sample: a law that missed samples holds stale derivatives.
@@ -135,12 +137,13 @@ class ControllerNode(Node, NodeBase):
         wd = self.watchdog
         if wd.last is None or not wd.expired(now):
             return
-        if 'no_sensor_data' not in self.faults:
-            self.counters['watchdog_trips'] += 1
-            self.guard.invalidate()
-            self.set_fault('no_sensor_data', f'no complete sensor sample for more than '
-                           f'{wd.timeout:.3f} s: holding M1')
+        if 'no_sensor_data' in self.faults:
+            return
+        self.counters['watchdog_trips'] += 1
+        self.guard.invalidate()
         self.publish_safe()
+        self.set_fault('no_sensor_data', f'no complete sensor sample for more than '
+                       f'{wd.timeout:.3f} s: duty M1 sent')
 
     def _on_clear_fault(self, request, response):
         """Release a latched soft limit (std_srvs/Trigger)."""

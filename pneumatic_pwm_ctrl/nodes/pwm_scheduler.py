@@ -4,9 +4,10 @@ pwm_scheduler: duty-cycle vector -> valve states U1..U4 per slot (core.pwm).
 One valve_command per duty_cycle received (one per sample); a duty vector that is
 not 9 finite values in [0, 1] summing to 1 (1e-9) is rejected and not forwarded.
 ``mode_per_sample`` gives one-slot periods (the SC laws and the force controller).
-Realtime watchdog: no valid duty_cycle for ``safety.duty_timeout`` -> valve_command
-0000 (every valve closed) repeated every timeout / 5 (at most 10 ms), fault
-``no_duty_cycle``; the next valid duty_cycle restarts the PWM period.
+Realtime watchdog: no valid duty_cycle for ``safety.duty_timeout`` (checked every
+min(10 ms, timeout / 5)) -> one valve_command 0000 (every valve closed), fault
+``no_duty_cycle``; the plant's or valve driver's watchdog keeps the valves closed
+while nothing comes; the next valid duty_cycle restarts the PWM period.
 """
 
 import time
@@ -85,13 +86,14 @@ class PwmSchedulerNode(Node, NodeBase):
         wd = self.watchdog
         if wd.last is None or not wd.expired(time.monotonic()):
             return
-        if not self._restart:
-            self._restart = True
-            self.counters['watchdog_trips'] += 1
-            self.set_fault('no_duty_cycle', f'no valid duty_cycle for more than '
-                           f'{wd.timeout:.3f} s: valves 0000')
+        if self._restart:
+            return
+        self._restart = True
+        self.counters['watchdog_trips'] += 1
         self.pub.publish(self.m_closed)
         self.counters['safe_commands'] += 1
+        self.set_fault('no_duty_cycle', f'no valid duty_cycle for more than '
+                       f'{wd.timeout:.3f} s: valves 0000 sent')
 
 
 def main(argv=None):
