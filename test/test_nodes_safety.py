@@ -271,3 +271,23 @@ def test_bad_parameters_refused_at_start_and_at_run_time(ros, node_cls, name, va
         assert node.p.groups[name.split('.')[0]].to_dict()[name.split('.')[1]] == before
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize('node, arg, words', [
+    ('pwm_scheduler', 'safety.duty_timeout:=-1.0', 'safety.duty_timeout out of range'),
+    ('plant_sim', 'plant.supply_pressure:=5.0e4', 'must be above plant.exhaust_pressure'),
+    ('position_controller', 'model.area_p:=0.0', 'model.area_p out of range'),
+])
+def test_node_refuses_to_start_with_a_bad_parameter(node, arg, words):
+    """The process exits with status 2 and one line naming the parameter, no traceback."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    from pneumatic_pwm_ctrl.nodes.harness import graph_env
+    env = graph_env(pick_domain_id())
+    env['PYTHONPATH'] = str(Path(__file__).resolve().parents[1])
+    proc = subprocess.run([sys.executable, '-m', f'pneumatic_pwm_ctrl.nodes.{node}',
+                           '--ros-args', '-p', arg], env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert words in proc.stderr and 'Traceback' not in proc.stderr, proc.stderr

@@ -255,6 +255,7 @@ def run_node(node_factory, prog, description, argv=None):
     from rclpy.experimental import EventsExecutor
 
     from ..core.params import ParameterError
+    from rclpy.exceptions import ParameterException as RclpyParameterException
     from rclpy.task import Future
     warm_up_kernels()
     rclpy.init(args=argv)
@@ -287,7 +288,7 @@ def run_node(node_factory, prog, description, argv=None):
                       file=sys.stderr, flush=True)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ParameterError, ValueError) as exc:
+    except (ParameterError, ValueError, RclpyParameterException) as exc:
         print(f'{prog}: error: {exc}', file=sys.stderr)
         code = 2
     finally:
