@@ -1,10 +1,18 @@
 # Shared by scripts/position_loop.sh and scripts/teleop_pair.sh (source it, bash).
 # Starts nodes as separate processes, stops them cleanly, prints the run summary.
 #
-# Variables the caller sets: repo, bag, logdir, clock, domain_id, from_source.
+# Variables the caller sets: repo, bag, logdir, clock, domain_id, from_source and
+# respawn (1: restart a node other than the plants and the recorder that exits
+# during the run, with the same command line, after 0.5 s, at most 5 times).
 
 graph_pids=()
 graph_names=()
+graph_exes=()      # how each node is started (graph_exe), word-split on use
+graph_nss=()       # its namespace
+graph_args=()      # its ROS arguments, shell-quoted (printf %q)
+graph_respawns=()  # how often it was started again
+graph_respawn_max=5
+graph_respawn_delay=0.5
 
 # Resolve the run's bag directory (default runs/PREFIX_<date>), refuse an existing one,
 # make its .logs directory (sets the globals bag and logdir) and export the DDS
@@ -42,16 +50,50 @@ graph_exe() {
     fi
 }
 
-# graph_start LABEL EXECUTABLE NAMESPACE [ROS ARGS...]: start one node in the background.
+# graph_start LABEL EXECUTABLE NAMESPACE [ROS ARGS...]: start one node in the background
+# (log $logdir/LABEL.log); remembers the command line for graph_respawn.
 graph_start() {
     local label="$1" name="$2" ns="$3"
     shift 3
     local exe
     exe="$(graph_exe "$name")" || exit 1
-    # shellcheck disable=SC2086
-    $exe --ros-args -r "__ns:=$ns" "$@" >"$logdir/$label.log" 2>&1 &
-    graph_pids+=("$!")
+    : >"$logdir/$label.log"
+    graph_exes+=("$exe")
+    graph_nss+=("$ns")
+    graph_args+=("$(printf '%q ' "$@")")
     graph_names+=("$label")
+    graph_respawns+=(0)
+    graph_launch "${#graph_pids[@]}"
+}
+
+# graph_launch INDEX: start node INDEX with its remembered command line, log appended
+# (sets graph_pids[INDEX]).
+graph_launch() {
+    local i="$1"
+    local -a args
+    eval "args=(${graph_args[$i]})"
+    # shellcheck disable=SC2086
+    ${graph_exes[$i]} --ros-args -r "__ns:=${graph_nss[$i]}" "${args[@]}" \
+        >>"$logdir/${graph_names[$i]}.log" 2>&1 &
+    graph_pids[i]="$!"
+}
+
+# graph_respawn INDEX: reap node INDEX, start it again after graph_respawn_delay s
+# unless it was already restarted graph_respawn_max times (then return 1).
+graph_respawn() {
+    local i="$1" status=0 n
+    wait "${graph_pids[$i]}" 2>/dev/null || status=$?
+    n=$((graph_respawns[i] + 1))
+    if [ "$n" -gt "$graph_respawn_max" ]; then
+        echo "[graph] ${graph_names[$i]} exited (status $status) after $graph_respawn_max respawns" >&2
+        return 1
+    fi
+    echo "[graph] ${graph_names[$i]} exited (status $status): respawning" >&2
+    sleep "$graph_respawn_delay"
+    graph_respawns[i]="$n"
+    echo "--- [graph] respawned ${graph_names[$i]} ($n) ---" >>"$logdir/${graph_names[$i]}.log"
+    graph_launch "$i"
+    echo "[graph] respawned ${graph_names[$i]} ($n)" >&2
 }
 
 # graph_stop [PID...]: SIGTERM the given (default: all) nodes still running, wait for them.
@@ -62,8 +104,20 @@ graph_stop() {
         kill -TERM "$pid" 2>/dev/null || true
     done
     for pid in "${pids[@]}"; do
-        graph_wait_pid "$pid" 10 || kill -KILL "$pid" 2>/dev/null || true
+        if ! graph_wait_pid "$pid" 10; then
+            echo "[graph] $(graph_label "$pid") did not stop within 10 s: SIGKILL" >&2
+            kill -KILL "$pid" 2>/dev/null || true
+        fi
     done
+}
+
+# graph_label PID: the label of a node's pid (the pid itself if unknown).
+graph_label() {
+    local i
+    for i in "${!graph_pids[@]}"; do
+        if [ "${graph_pids[$i]}" = "$1" ]; then echo "${graph_names[$i]}"; return; fi
+    done
+    echo "$1"
 }
 
 # graph_wait_pid PID SECONDS: wait for a child to exit (0) or time out (1).
@@ -102,22 +156,40 @@ graph_summary() {
 }
 
 # graph_finish RECORDER_PID PLANT_PID...: wait for the plants (they stop after the
-# duration; any other node exiting first aborts the run), then for the recorder to
-# close its bag (idle_exit), then stop the rest.
+# duration), then for the recorder to close its bag (idle_exit), then stop the rest.
+# Any other node exiting first aborts the run (with respawn=1: is started again, at
+# most graph_respawn_max times; never the recorder); so does a plant still running
+# graph_plant_grace s after another plant ended (it waits for a peer that is gone).
 graph_finish() {
     local recorder_pid="$1"
     shift
-    local plants=("$@") pid i alive
+    local plants=("$@") pid i alive ended first_end=-1 now grace
+    grace="${graph_plant_grace:-5}"
+    [ "${clock:-lockstep}" = lockstep ] || grace="${graph_plant_grace:-15}"
     while :; do
         alive=0
+        ended=0
         for pid in "${plants[@]}"; do
-            kill -0 "$pid" 2>/dev/null && alive=1
+            if kill -0 "$pid" 2>/dev/null; then alive=1; else ended=1; fi
         done
         [ "$alive" = 0 ] && break
+        if [ "$ended" = 1 ]; then
+            now="$SECONDS"
+            [ "$first_end" -ge 0 ] || first_end="$now"
+            if [ $((now - first_end)) -ge "$grace" ]; then
+                echo "[graph] a plant ended, another one still runs after ${grace} s: stopping the run" >&2
+                graph_stop
+                return 1
+            fi
+        fi
         for i in "${!graph_pids[@]}"; do
             pid="${graph_pids[$i]}"
             case " ${plants[*]} " in *" $pid "*) continue ;; esac
             if ! kill -0 "$pid" 2>/dev/null; then
+                if [ "${respawn:-0}" = 1 ] && [ "$pid" != "$recorder_pid" ] &&
+                        graph_respawn "$i"; then
+                    continue
+                fi
                 echo "[graph] ${graph_names[$i]} exited early: see $logdir/${graph_names[$i]}.log" >&2
                 tail -n 5 "$logdir/${graph_names[$i]}.log" >&2 || true
                 graph_stop

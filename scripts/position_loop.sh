@@ -6,9 +6,12 @@
 #
 # usage: scripts/position_loop.sh [--scenario NAME|FILE] [--controller MBC3|MBC5|MBC7|MBC9|SC3|SC7]
 #            [--clock lockstep|realtime] [--duration S] [--bag DIR] [--domain-id N]
-#            [--params FILE] [--seed N] [--from-source]
+#            [--params FILE] [--seed N] [--respawn] [--from-source]
 #   --duration: simulated s in lockstep, wall s in realtime; default the scenario's.
 #   --params: ROS parameter YAML (default config/position_loop.yaml).
+#   --respawn: start a node that exits during the run (not a plant, not the recorder)
+#     again with the same command line after 0.5 s, at most 5 times per node (as
+#     launch's respawn=True); without it any node exiting early stops the run.
 #   --from-source: run this checkout's modules instead of the installed executables.
 # Assumes scripts/setup_env.sh has run (it sources scripts/env.sh).
 set -euo pipefail
@@ -23,8 +26,9 @@ domain_id="${ROS_DOMAIN_ID:-}"
 params="$repo/config/position_loop.yaml"
 seed=0
 from_source=0
+respawn=0
 
-usage() { sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,16p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --scenario) scenario="$2"; shift 2 ;;
@@ -36,6 +40,7 @@ while [ $# -gt 0 ]; do
         --params) params="$2"; shift 2 ;;
         --seed) seed="$2"; shift 2 ;;
         --from-source) from_source=1; shift ;;
+        --respawn) respawn=1; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "position_loop.sh: unknown argument $1" >&2; usage >&2; exit 2 ;;
     esac

@@ -6,10 +6,14 @@
 # Records a bag, stops every process after the run (or on Ctrl-C), prints the metrics.
 #
 # usage: scripts/teleop_pair.sh [--modes 3|7] [--clock lockstep|realtime] [--duration S]
-#            [--bag DIR] [--domain-id N] [--params FILE] [--seed N] [--from-source]
+#            [--bag DIR] [--domain-id N] [--params FILE] [--seed N] [--respawn]
+#            [--from-source]
 #   --duration: simulated s in lockstep, wall s in realtime (default 20).
 #   --params: ROS parameter YAML (default config/teleop_pair.yaml).
 #   --seed N: master plant seed N, slave N + 1 (as the offline runner).
+#   --respawn: start a node that exits during the run (not a plant, not the recorder)
+#     again with the same command line after 0.5 s, at most 5 times per node (as
+#     launch's respawn=True); without it any node exiting early stops the run.
 #   --from-source: run this checkout's modules instead of the installed executables.
 # Assumes scripts/setup_env.sh has run (it sources scripts/env.sh).
 set -euo pipefail
@@ -23,8 +27,9 @@ domain_id="${ROS_DOMAIN_ID:-}"
 params="$repo/config/teleop_pair.yaml"
 seed=0
 from_source=0
+respawn=0
 
-usage() { sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --modes) modes="$2"; shift 2 ;;
@@ -35,6 +40,7 @@ while [ $# -gt 0 ]; do
         --params) params="$2"; shift 2 ;;
         --seed) seed="$2"; shift 2 ;;
         --from-source) from_source=1; shift ;;
+        --respawn) respawn=1; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "teleop_pair.sh: unknown argument $1" >&2; usage >&2; exit 2 ;;
     esac

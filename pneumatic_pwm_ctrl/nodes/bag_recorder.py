@@ -6,7 +6,15 @@ docs/INTERFACES.md in each namespace of ``namespaces``, plus /clock, /diagnostic
 and /parameter_events, from the start, so nothing of sample 0 is missed.
 Timestamps: lockstep - the message's own header stamp (read from the CDR bytes),
 and sample n for the n-th message of an unstamped per-sample topic (duty_cycle,
-valve_command, controller_state); realtime - receive time.
+valve_command, controller_state); realtime - receive time.  A lockstep stamp that
+cannot be a time (negative sec, nanosec >= 1e9, too few bytes) is replaced by the
+receive time (the node clock) and counted as ``bad_stamps``; a message the bag
+refuses is counted as ``write_errors``; neither stops the recorder.
+
+On close the recorder logs ``bag closed: N messages on M topics`` and stores the
+per-topic counts of what it received as JSON in custom_data[COUNTS_KEY]
+(:func:`recorded_counts` reads them back), so the bag can be checked against
+what arrived.
 
 The parameters of every other node in the graph are fetched asynchronously with
 the parameter services (list_parameters, get_parameters) as nodes appear, kept up
@@ -15,7 +23,9 @@ parameters.yaml) when it closes.  Nothing here waits on the run.
 """
 
 import importlib
+import json
 import struct
+import sys
 import time
 
 from rclpy.node import Node
@@ -23,10 +33,41 @@ from rclpy.node import Node
 from . import spec as graph_spec
 from .common import data_qos, NodeBase, run_node, SampleTime
 from .params import NodeParams
-from ..bag.writer import BagWriter
+from ..bag.writer import BagError, BagWriter
 
 _STAMP = struct.Struct('<iI')
 META_TOPICS = ('/diagnostics', '/parameter_events')
+#: custom_data key of the per-topic counts of the messages received ({topic: n}, JSON).
+COUNTS_KEY = 'pneumatic_pwm_ctrl/recorder_counts'
+NS_PER_S = 1_000_000_000
+
+
+def recorded_counts(custom_data):
+    """Return {topic: n} the recorder stored in a bag's custom_data, or None."""
+    text = (custom_data or {}).get(COUNTS_KEY)
+    if not isinstance(text, str):
+        return None
+    try:
+        counts = json.loads(text)
+    except ValueError:
+        return None
+    return counts if isinstance(counts, dict) else None
+
+
+def header_stamp_ns(data):
+    """
+    Return the stamp (ns) in the first 8 bytes after the CDR header, or None.
+
+    None when the bytes are missing or do not form a time: sec < 0 or
+    nanosec >= 1e9.
+    """
+    try:
+        sec, nsec = _STAMP.unpack_from(data, 4)
+    except struct.error:
+        return None
+    if sec < 0 or nsec >= NS_PER_S:
+        return None
+    return sec * NS_PER_S + nsec
 
 
 def message_class(msgtype):
@@ -80,7 +121,7 @@ class BagRecorder(Node, NodeBase):
         self.create_timer(1.0, self._discover, clock=steady)
         if self.p['idle_exit'] > 0:
             self.create_timer(0.2, self._idle_check, clock=steady)
-        self.counters['messages'] = 0
+        self.counters.update(messages=0, bad_stamps=0, write_errors=0)
 
     @staticmethod
     def _steady():
@@ -102,12 +143,23 @@ class BagRecorder(Node, NodeBase):
                 if unstamped:
                     t_ns = n * dt_ns
                 else:
-                    sec, nsec = _STAMP.unpack_from(data, 4)
-                    t_ns = sec * 1_000_000_000 + nsec
+                    t_ns = header_stamp_ns(data)
+                    if t_ns is None:
+                        counters['bad_stamps'] += 1
+                        self.get_logger().warning(
+                            f'{topic}: unusable header stamp, recorded at receive time',
+                            throttle_duration_sec=1.0)
+                        t_ns = max(0, clock.now().nanoseconds)
             else:
                 t_ns = clock.now().nanoseconds
-            write(topic, msgtype, t_ns, data)
-            counters['messages'] += 1
+            try:
+                write(topic, msgtype, t_ns, data)
+            except BagError as exc:
+                counters['write_errors'] += 1
+                self.get_logger().error(f'{topic}: not recorded: {exc}',
+                                        throttle_duration_sec=1.0)
+            else:
+                counters['messages'] += 1
             if not meta:
                 self._last_data = time.monotonic()
         return callback
@@ -169,17 +221,47 @@ class BagRecorder(Node, NodeBase):
         out['nodes_with_parameters'] = len(self.params)
         return out
 
+    def diagnostic_level(self):
+        """Return (level, message): WARN when stamps were replaced or writes failed."""
+        if self.counters['write_errors']:
+            return 1, 'messages not recorded'
+        if self.counters['bad_stamps']:
+            return 1, 'unusable stamps replaced by receive time'
+        return super().diagnostic_level()
+
+    def received_counts(self):
+        """Return {topic: n} of every topic that delivered at least one message."""
+        return {t: n for t, n in sorted(self.counts.items()) if n}
+
     def close(self):
-        """Store the parameters and close the bag (a complete, indexed bag)."""
+        """Store the parameters and counts, close the bag (a complete, indexed bag)."""
         if self.bag.closed:
             return
+        counts = self.received_counts()
         mine = dict(self.p.values)
         params = dict(self.params)
         params[self.get_fully_qualified_name()] = mine
         try:
-            self.bag.set_parameters(params)
+            try:
+                self.bag.set_parameters(params)
+            finally:
+                # BagWriter has no custom_data setter of its own: the rosbags writer's.
+                rosbags_writer = getattr(self.bag, '_writer', None)
+                if rosbags_writer is not None:
+                    rosbags_writer.set_custom_data(COUNTS_KEY, json.dumps(counts))
         finally:
             self.bag.close()
+        total = sum(counts.values())
+        text = f'bag closed: {total} messages on {len(counts)} topics'
+        extra = {k: self.counters[k] for k in ('bad_stamps', 'write_errors')
+                 if self.counters[k]}
+        if extra:
+            text += ' (' + ', '.join(f'{k} {v}' for k, v in extra.items()) + ')'
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:   # stopped by a signal: no /rosout any more, the console only
+            print(f'[INFO] [{time.time():.9f}] [{self.get_logger().name}]: {text}',
+                  file=sys.stderr, flush=True)
 
 
 def main(argv=None):
@@ -188,5 +270,4 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    import sys
     sys.exit(main())

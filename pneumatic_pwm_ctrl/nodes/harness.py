@@ -4,7 +4,9 @@ Run the graph scripts from tests and benches, and always clean up after them.
 ``GraphRun`` starts scripts/position_loop.sh or scripts/teleop_pair.sh in a new
 process group with its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST,
 waits for it with a timeout and kills the whole process group on exit, whatever
-happened.  No rclpy import here.
+happened.  ``node_pid`` finds one node's process among the script's descendants
+(by executable name and namespace, from /proc), ``pids`` lists what of the run is
+alive, so fault tests can signal a single node.  No rclpy import here.
 """
 
 import os
@@ -14,10 +16,33 @@ import subprocess
 import time
 
 
+def domain_ids_in_use():
+    """Return the ROS_DOMAIN_ID values in the environment of the running processes."""
+    used = set()
+    for pid in _all_pids():
+        try:
+            with open(f'/proc/{pid}/environ', 'rb') as f:
+                env = f.read()
+        except OSError:
+            continue
+        for item in env.split(b'\0'):
+            if item.startswith(b'ROS_DOMAIN_ID='):
+                value = item[len(b'ROS_DOMAIN_ID='):]
+                if value.isdigit():
+                    used.add(int(value))
+    return used
+
+
 def pick_domain_id(seed=None):
-    """Return a ROS_DOMAIN_ID in 1..100, different per process and call."""
+    """
+    Return a ROS_DOMAIN_ID in 1..100, different per process and call.
+
+    Avoids the ids other running processes (graph runs of other tests or benches on
+    the machine) have in their environment, as far as /proc shows them.
+    """
     rng = random.Random(seed if seed is not None else (os.getpid() * 7919 + time.time_ns()))
-    return rng.randint(1, 100)
+    free = sorted(set(range(1, 101)) - domain_ids_in_use())
+    return rng.choice(free) if free else rng.randint(1, 100)
 
 
 def graph_env(domain_id):
@@ -27,6 +52,74 @@ def graph_env(domain_id):
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_STATIC_PEERS', None)
     return env
+
+
+def _stat(pid):
+    """Return (state, ppid, pgrp) of a process from /proc/PID/stat, or None if gone."""
+    try:
+        with open(f'/proc/{pid}/stat', 'rb') as f:
+            text = f.read().decode('utf8', 'replace')
+    except OSError:
+        return None
+    fields = text[text.rfind(')') + 2:].split()
+    return fields[0], int(fields[1]), int(fields[2])
+
+
+def _cmdline(pid):
+    """Return the argv of a process (empty if gone)."""
+    try:
+        with open(f'/proc/{pid}/cmdline', 'rb') as f:
+            raw = f.read()
+    except OSError:
+        return []
+    return [a.decode('utf8', 'replace') for a in raw.split(b'\0') if a]
+
+
+def _all_pids():
+    """Return the pids of every process in /proc."""
+    return [int(d) for d in os.listdir('/proc') if d.isdigit()]
+
+
+def descendants(pid):
+    """Return the pids of the live (not zombie) descendants of pid."""
+    children = {}
+    for p in _all_pids():
+        st = _stat(p)
+        if st is not None and st[0] != 'Z':
+            children.setdefault(st[1], []).append(p)
+    out, todo = [], [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def group_pids(pgid):
+    """Return the pids of the live (not zombie) processes in process group pgid."""
+    out = []
+    for p in _all_pids():
+        st = _stat(p)
+        if st is not None and st[0] != 'Z' and st[2] == pgid:
+            out.append(p)
+    return out
+
+
+def is_node(argv, name, namespace=None):
+    """
+    Tell whether argv runs node executable ``name`` (in ``namespace`` if given).
+
+    Matches the installed executable (.../NAME), ``ros2 run PKG NAME`` and
+    ``python -m pneumatic_pwm_ctrl.nodes.NAME`` (--from-source); the namespace is
+    the ``__ns:=`` remapping the scripts pass.
+    """
+    if not any(os.path.basename(a) == name or a == f'pneumatic_pwm_ctrl.nodes.{name}'
+               for a in argv):
+        return False
+    if namespace is None:
+        return True
+    ns = '/' + namespace.strip('/')
+    return any(a == f'__ns:={ns}' for a in argv)
 
 
 def kill_group(proc, grace=5.0):
@@ -83,6 +176,34 @@ class GraphRun:
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             start_new_session=True)
         return self
+
+    def pids(self):
+        """Return the pids of what is alive of the run: its process group, descendants."""
+        if self.proc is None:
+            return []
+        return sorted(set(group_pids(self.proc.pid)) | set(descendants(self.proc.pid)))
+
+    def node_pid(self, name, namespace='/', timeout=0.0):
+        """
+        Return the pid of node executable ``name`` in ``namespace``, or None.
+
+        Searches the script's descendants (the deepest match, so the node itself and
+        not a ``ros2 run`` wrapper), retrying for up to ``timeout`` s.
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            found = None
+            if self.proc is not None:
+                for pid in descendants(self.proc.pid):
+                    if is_node(_cmdline(pid), name, namespace):
+                        found = pid      # descendants() lists parents before children
+            if found is not None or time.monotonic() >= deadline:
+                return found
+            time.sleep(0.1)
+
+    def signal(self, sig):
+        """Send sig to the script process (not its nodes)."""
+        self.proc.send_signal(sig)
 
     def wait(self, timeout):
         """Wait for the script; return its exit code (raises TimeoutExpired)."""
