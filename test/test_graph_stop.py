@@ -1,0 +1,285 @@
+"""
+Stopping a running graph (issue 5): every way of stopping leaves a readable bag.
+
+(a) SIGINT or SIGTERM to the composing script in the middle of a run (lockstep and
+    realtime single loop, the lockstep pair with SIGINT to the whole process group as
+    Ctrl-C sends it): the script exits (130) within ``STOP_BOUND``, no process of the
+    run is left, and the bag is complete: read back by pneumatic_pwm_ctrl.bag.reader
+    and by rosbags directly, its metadata.yaml counts equal what reads back and the
+    recorder's own final counts (custom_data and its ``bag closed`` log line), and it
+    holds the samples up to the stop (lockstep: samples 0..n-1 without a gap, up to the
+    plant's last reported sim time; realtime: last sample within ``NEAR`` s of the
+    signal).
+(b) SIGTERM to one node of the lockstep pair (the clock owner, a controller, a
+    scheduler, the coordinator, the recorder): the script ends on its own (exit 1: a
+    node ended early, the rest is stopped), nothing of the run is left and the bag is
+    complete as in (a).
+(c) SIGKILL to the recorder of the single loop: the bag has no MCAP footer, reads back
+    through the reader's sequential scan (truncated) and holds at least what its last
+    provisional metadata.yaml (written at every flush) counted.
+
+Plus the recorder's unusable header stamps, in-process: recorded at receive time and
+counted, never a crash.  Bounds are generous (2 shared cores); the runs are stopped
+a second or two into the run.
+"""
+
+import os
+from pathlib import Path
+import re
+import signal
+import time
+
+import numpy as np
+from pneumatic_pwm_ctrl.bag import reader
+from pneumatic_pwm_ctrl.nodes.bag_recorder import recorded_counts
+from pneumatic_pwm_ctrl.nodes.harness import GraphRun, pick_domain_id
+import pytest
+from rosbags.rosbag2 import Reader
+from ruamel.yaml import YAML
+
+REPO = Path(__file__).resolve().parents[1]
+DT_NS = 2_000_000
+START_BOUND = 240.0   # s until the run records samples (startup on a loaded machine)
+STOP_BOUND = 60.0     # s from the signal to the script's exit
+RUN_SAMPLES = 250     # joint_states samples in the bag before the signal
+NEAR = 2.5            # s: realtime, last recorded sample to the signal
+
+
+# --- helpers -------------------------------------------------------------------------
+def _metadata(bag):
+    """Return ({topic: message_count}, total) of metadata.yaml, or ({}, 0)."""
+    path = bag / 'metadata.yaml'
+    try:
+        info = YAML(typ='safe').load(path.read_text('utf8'))['rosbag2_bagfile_information']
+    except (OSError, TypeError, KeyError, ValueError):
+        return {}, 0
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    return counts, info['message_count']
+
+
+def _wait_samples(run, bag, topic, n, timeout=START_BOUND):
+    """Wait until the bag's provisional metadata counts n messages on topic."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert run.proc.poll() is None, f'script ended early\n{run.proc.communicate()}'
+        if _metadata(bag)[0].get(topic, 0) >= n:
+            print(f'{topic}: {n} samples {time.monotonic() - run.t0:.1f} s after the start')
+            return
+        time.sleep(0.2)
+    pytest.fail(f'{topic}: fewer than {n} samples after {timeout} s')
+
+
+def _stop(run, sig, group=False):
+    """Send sig to the script (or its process group); return (rc, s to exit)."""
+    t0 = time.monotonic()
+    if group:
+        os.killpg(run.proc.pid, sig)
+    else:
+        run.signal(sig)
+    rc = run.wait(timeout=STOP_BOUND)
+    took = time.monotonic() - t0
+    print(f'{sig.name} to the script{" group" if group else ""}: exit {rc} after {took:.1f} s')
+    return rc, took
+
+
+def _rosbags_counts(bag):
+    """Return {topic: n} read by rosbags' own Reader (needs a complete bag)."""
+    counts = {}
+    with Reader(bag) as rd:
+        for conn, _, _ in rd.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    return counts
+
+
+def _closed_line(bag):
+    """Return (messages, topics) of the recorder's 'bag closed' log line."""
+    text = (Path(f'{bag}.logs') / 'bag_recorder.log').read_text('utf8', 'replace')
+    found = re.findall(r'bag closed: (\d+) messages on (\d+) topics', text)
+    assert found, f'no "bag closed" line in the recorder log:\n{text[-2000:]}'
+    return tuple(int(x) for x in found[-1])
+
+
+def _check_complete(bag, namespaces):
+    """Assert the bag is complete and equals what the recorder received; return it."""
+    data = reader.read_bag(bag)
+    assert not data.truncated, data.message
+    read = {t: len(s) for t, s in data.topics.items()}
+    assert _rosbags_counts(bag) == read
+    meta, total = _metadata(bag)
+    assert meta == read and total == sum(read.values())
+    assert recorded_counts(data.custom_data) == read
+    assert _closed_line(bag) == (sum(read.values()), len(read))
+    for ns in namespaces:
+        assert read.get(f'{ns}/joint_states', 0) >= RUN_SAMPLES, read
+    return data
+
+
+def _check_lockstep_samples(data, ns):
+    """Assert samples 0..n-1 without a gap, up to the plant's last reported sim time."""
+    t_ns, _ = reader.joint_position(data, ns)
+    n = len(t_ns)
+    np.testing.assert_array_equal(t_ns, np.arange(n, dtype=np.int64) * DT_NS)
+    for topic in ('duty_cycle', 'valve_command'):
+        assert abs(len(data.topics[f'{ns}/{topic}']) - n) <= 2, (topic, n)
+    last_sim = _last_sim_time(data, f'{ns}/plant_sim')
+    assert last_sim is not None
+    assert t_ns[-1] * 1e-9 >= last_sim - 0.1, (t_ns[-1], last_sim)
+    return n
+
+
+def _last_sim_time(data, node):
+    """Return the last sim_time a node reported on /diagnostics, or None."""
+    last = None
+    for msg in data.topics['/diagnostics'].messages:
+        for st in msg.status:
+            if st.name == node:
+                for kv in st.values:
+                    if kv.key == 'sim_time':
+                        last = float(kv.value)
+    return last
+
+
+def _assert_all_gone(run):
+    left = run.pids()
+    assert not left, f'processes of the run still alive: {left}'
+
+
+# --- (a) signal to the composing script ----------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize('script, clock, sig, group', [
+    ('position_loop.sh', 'lockstep', signal.SIGINT, False),
+    ('position_loop.sh', 'lockstep', signal.SIGTERM, False),
+    ('position_loop.sh', 'realtime', signal.SIGTERM, False),
+    ('teleop_pair.sh', 'lockstep', signal.SIGINT, True),
+], ids=['loop-lockstep-INT', 'loop-lockstep-TERM', 'loop-realtime-TERM',
+        'pair-lockstep-INT-group'])
+def test_signal_to_script_leaves_complete_bag(tmp_path, script, clock, sig, group):
+    bag = tmp_path / 'bag'
+    pair = script == 'teleop_pair.sh'
+    namespaces = ('/master', '/slave') if pair else ('/actuator',)
+    args = ['--clock', clock, '--duration', '60', '--bag', str(bag)]
+    with GraphRun(REPO, script, args) as run:
+        _wait_samples(run, bag, f'{namespaces[0]}/joint_states', RUN_SAMPLES)
+        time.sleep(0.5)
+        t_signal_ns = time.time_ns()
+        rc, took = _stop(run, sig, group)
+        assert rc == 130, f'{script} exited {rc}\n{run.stdout}\n{run.stderr}'
+        assert took < STOP_BOUND
+        _assert_all_gone(run)
+    data = _check_complete(bag, namespaces)
+    assert 'run metrics' in run.stdout
+    for ns in namespaces:
+        if clock == 'lockstep':
+            _check_lockstep_samples(data, ns)
+        else:
+            t_ns, _ = reader.joint_position(data, ns)
+            assert abs(t_ns[-1] - t_signal_ns) * 1e-9 < NEAR, (t_ns[-1], t_signal_ns)
+            span = (t_ns[-1] - t_ns[0]) * 1e-9
+            # 500 Hz on the wall clock; a loaded machine skips ticks, never adds any.
+            assert 0.3 * span / 2e-3 <= len(t_ns) <= span / 2e-3 + 50, (len(t_ns), span)
+    if pair:
+        # The pair's two plants stop together: neither runs ahead by more than a sample.
+        assert abs(len(data.topics['/master/joint_states'])
+                   - len(data.topics['/slave/joint_states'])) <= 1
+
+
+# --- (b) SIGTERM to one node of the pair ---------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize('name, namespace', [
+    ('plant_sim', '/master'),
+    ('position_controller', '/slave'),
+    ('pwm_scheduler', '/master'),
+    ('teleop_coordinator', '/'),
+    ('bag_recorder', '/'),
+])
+def test_sigterm_to_a_node_ends_the_run_with_complete_bag(tmp_path, name, namespace):
+    bag = tmp_path / 'bag'
+    args = ['--duration', '60', '--bag', str(bag)]
+    with GraphRun(REPO, 'teleop_pair.sh', args) as run:
+        _wait_samples(run, bag, '/master/joint_states', RUN_SAMPLES)
+        pid = run.node_pid(name, namespace, timeout=5.0)
+        assert pid is not None, f'no {namespace} {name} among {run.pids()}'
+        before = run.pids()
+        os.kill(pid, signal.SIGTERM)
+        rc = run.wait(timeout=STOP_BOUND)
+        assert rc == 1, f'teleop_pair.sh exited {rc}\n{run.stdout}\n{run.stderr}'
+        label = name if namespace == '/' else f'{namespace.strip("/")}_{name}'
+        assert 'exited early' in run.stderr or 'a plant ended' in run.stderr, run.stderr
+        assert label in run.stderr or name == 'plant_sim', run.stderr
+        _assert_all_gone(run)
+        assert len(before) >= 10, before   # the script and its nine nodes were there
+    data = _check_complete(bag, ('/master', '/slave'))
+    for ns in ('/master', '/slave'):
+        t_ns, _ = reader.joint_position(data, ns)
+        np.testing.assert_array_equal(t_ns, np.arange(len(t_ns), dtype=np.int64) * DT_NS)
+
+
+# --- (c) SIGKILL to the recorder -----------------------------------------------------
+@pytest.mark.slow
+def test_sigkill_to_recorder_leaves_readable_bag(tmp_path):
+    bag = tmp_path / 'bag'
+    args = ['--duration', '60', '--bag', str(bag)]
+    with GraphRun(REPO, 'position_loop.sh', args) as run:
+        _wait_samples(run, bag, '/actuator/joint_states', RUN_SAMPLES)
+        pid = run.node_pid('bag_recorder', '/', timeout=5.0)
+        assert pid is not None
+        flushed, flushed_total = _metadata(bag)
+        os.kill(pid, signal.SIGKILL)
+        rc = run.wait(timeout=STOP_BOUND)
+        assert rc == 1, f'position_loop.sh exited {rc}\n{run.stdout}\n{run.stderr}'
+        assert 'bag_recorder exited early' in run.stderr
+        _assert_all_gone(run)
+    data = reader.read_bag(bag)
+    assert data.truncated and 'sequential scan' in data.message, data.message
+    read = {t: len(s) for t, s in data.topics.items()}
+    assert sum(read.values()) >= flushed_total >= RUN_SAMPLES
+    for topic, n in flushed.items():
+        assert read.get(topic, 0) >= n, (topic, read.get(topic), n)
+    t_ns, _ = reader.joint_position(data, '/actuator')
+    np.testing.assert_array_equal(t_ns, np.arange(len(t_ns), dtype=np.int64) * DT_NS)
+
+
+# --- the recorder's unusable stamps (in-process, no graph) ---------------------------
+def _stamped_joint_state(sec, nanosec):
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    msg = JointState(name=['piston'], position=[0.0], velocity=[0.0], effort=[0.0])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    return serialize_message(msg)
+
+
+def test_recorder_records_unusable_stamps_at_receive_time(tmp_path, monkeypatch):
+    import rclpy
+    from pneumatic_pwm_ctrl.nodes.bag_recorder import BagRecorder, header_stamp_ns
+    assert header_stamp_ns(b'\x00\x01\x00\x00' + b'\x05\x00\x00\x00' + b'\x07\x00\x00\x00') \
+        == 5_000_000_007
+    assert header_stamp_ns(b'\x00\x01\x00\x00\x05') is None
+    bag = tmp_path / 'bag'
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    rclpy.init(args=['x', '--ros-args', '-p', f'bag_path:={bag}', '-p',
+                     'namespaces:=/actuator'], domain_id=pick_domain_id())
+    try:
+        node = BagRecorder()
+        callback = node._make_callback('/actuator/joint_states', 'sensor_msgs/msg/JointState',
+                                       False, False)
+        t0 = node.get_clock().now().nanoseconds
+        callback(_stamped_joint_state(0, 4_000_000))
+        callback(_stamped_joint_state(-3, 0))
+        callback(_stamped_joint_state(1, 1_500_000_000))
+        callback(_stamped_joint_state(0, 6_000_000))
+        t1 = node.get_clock().now().nanoseconds
+        assert node.counters['bad_stamps'] == 2
+        assert node.counters['messages'] == 4
+        assert node.diagnostic_level()[0] == 1
+        node.close()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    data = reader.read_bag(bag)
+    assert not data.truncated, data.message
+    t_ns = data.topics['/actuator/joint_states'].t_ns
+    assert len(t_ns) == 4
+    assert sorted(t_ns[:2]) == [4_000_000, 6_000_000]
+    assert all(t0 <= t <= t1 for t in t_ns[2:]), (t0, t_ns, t1)
+    assert recorded_counts(data.custom_data) == {'/actuator/joint_states': 4}
