@@ -425,3 +425,23 @@ def test_rclpy_serialized_joint_state(tmp_path):
     bag = read_bag(tmp_path / 'bag', keep_raw=True)
     assert bag.topics['/a/joint_states'].raw == [data]
     assert joint_position(bag, 'a')[1].tolist() == [0.1]
+
+
+def test_series_leave_out_malformed_messages_and_count_them(tmp_path):
+    """A bag of a fuzzed run holds rejected messages; the series skip and count them."""
+    from types import SimpleNamespace as NS
+
+    import numpy as np
+    from pneumatic_pwm_ctrl.bag.reader import BagData, joint_position, TopicSeries, \
+        valve_states
+    good = NS(position=[0.01])
+    js = TopicSeries('sensor_msgs/msg/JointState', np.array([0, 1, 2], dtype=np.int64),
+                     [good, NS(position=[]), NS(position=[0.02])])
+    vc = TopicSeries('std_msgs/msg/UInt8MultiArray', np.array([0, 1], dtype=np.int64),
+                     [NS(data=[0, 0, 0, 0]), NS(data=[1, 0])])
+    bag = BagData(tmp_path, {'/a/joint_states': js, '/a/valve_command': vc})
+    t, y = joint_position(bag, '/a')
+    assert list(t) == [0, 2] and list(y) == [0.01, 0.02]
+    t, v = valve_states(bag, '/a')
+    assert list(t) == [0] and v.shape == (1, 4)
+    assert bag.skipped == {'/a/joint_states': 1, '/a/valve_command': 1}

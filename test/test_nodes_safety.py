@@ -291,3 +291,31 @@ def test_node_refuses_to_start_with_a_bad_parameter(node, arg, words):
                           text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert words in proc.stderr and 'Traceback' not in proc.stderr, proc.stderr
+
+
+def test_realtime_plant_closes_its_valves_where_the_watchdog_expires_inside_a_late_tick(ros):
+    """A tick that comes 0.2 s late (the plant's process stalled) still closes at t_c."""
+    from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
+    from pneumatic_pwm_ctrl.nodes.plant_sim import PlantSim
+    from std_msgs.msg import UInt8MultiArray
+    node = PlantSim(parameter_overrides=_realtime())
+    try:
+        dt_ns = node.clock.dt_ns
+        node._on_valves(UInt8MultiArray(data=[1, 0, 0, 1]))     # pressurise P, vent N
+        now = time.monotonic_ns()
+        node._t0 = now - 100 * dt_ns - dt_ns // 2               # 100 samples are due
+        node._prev_tick = now
+        node._last_cmd = node._t0 + 5 * dt_ns - int(node.valve_timeout * 1e9)
+        node._tick()
+        assert node.k >= 100 and node.applied == CLOSED_VALVES
+        assert 'no_valve_command' in node.faults
+        ref = PneumaticPlant(node.plant.params, node.p['seed'])
+        ref.command(0.0, (1, 0, 0, 1))
+        ref.advance(5 * node.dt)
+        ref.command(5 * node.dt, CLOSED_VALVES)
+        ref.advance(node.k * node.dt)
+        assert list(ref.x) == list(node.plant.x)
+        node._on_valves(UInt8MultiArray(data=[0, 0, 0, 0]))
+        assert not node.faults
+    finally:
+        node.destroy_node()

@@ -58,6 +58,9 @@ class BagData:
     truncated: bool = False
     message: str = ''
     custom_data: dict = field(default_factory=dict)
+    #: topic -> number of messages the series helpers left out because they lack
+    #: the expected fields or sizes (e.g. malformed messages a node rejected).
+    skipped: dict = field(default_factory=dict)
 
     @property
     def reason(self) -> str:
@@ -319,28 +322,43 @@ def _topic(bag: BagData, topic: str) -> TopicSeries:
 
 
 def series(bag: BagData, topic: str, field_fn: Callable[[Any], Any],
-           dtype: Any = np.float64) -> tuple[np.ndarray, np.ndarray]:
-    """Return (t_ns int64 array, array of field_fn(msg)) for an absolute topic."""
+           dtype: Any = np.float64, size: int | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (t_ns int64 array, array of field_fn(msg)) for an absolute topic.
+
+    A message that lacks the field (field_fn raises IndexError, AttributeError or
+    TypeError) or, with ``size``, does not give exactly ``size`` values is left out
+    and counted in ``bag.skipped[topic]``: a bag records every message on the wire,
+    including malformed ones the nodes rejected.
+    """
     ts = _topic(bag, topic)
-    values = [field_fn(m) for m in ts.messages]
+    values = []
+    keep = []
+    for i, m in enumerate(ts.messages):
+        try:
+            v = field_fn(m)
+            if size is not None and len(v) != size:
+                continue
+        except (IndexError, AttributeError, TypeError):
+            continue
+        values.append(v)
+        keep.append(i)
+    if len(keep) != len(ts.messages):
+        bag.skipped[topic] = len(ts.messages) - len(keep)
     try:
         arr = np.array(values, dtype=dtype)
     except ValueError:
         raise BagError(f'{topic}: field values have inconsistent sizes') from None
     if not values:
-        arr = arr.reshape(0)
-    return ts.t_ns.copy(), arr
+        arr = arr.reshape(0) if size is None else arr.reshape(0, size)
+    return ts.t_ns[np.asarray(keep, dtype=np.int64)], arr
 
 
 def _fixed(bag: BagData, topic: str, field_fn: Callable[[Any], Any], size: int,
            dtype: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Return (t_ns, N x size array), checking every message has size values."""
-    t_ns, arr = series(bag, topic, field_fn, dtype)
-    if arr.size == 0:
-        return t_ns, arr.reshape(0, size)
-    if arr.ndim != 2 or arr.shape[1] != size:
-        raise BagError(f'{topic}: expected {size} values per message, got shape {arr.shape}')
-    return t_ns, arr
+    """Return (t_ns, N x size array) of the messages with exactly size values."""
+    return series(bag, topic, field_fn, dtype, size)
 
 
 def joint_position(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:

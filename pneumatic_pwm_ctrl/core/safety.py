@@ -101,6 +101,16 @@ class SensorBounds:
             return f'joint_states effort {tau} N exceeds {self.f_max} N'
         return ''
 
+    def joint_state_msg(self, msg, topic='joint_states'):
+        """Return ((y, v, tau), '') from a JointState-shaped message, or (None, reason)."""
+        if len(msg.position) != 1 or len(msg.velocity) != 1 or len(msg.effort) != 1:
+            return None, f'{topic} needs one position, velocity and effort'
+        y, v, tau = msg.position[0], msg.velocity[0], msg.effort[0]
+        reason = self.joint_state(y, v, tau)
+        if reason:
+            return None, reason.replace('joint_states', topic, 1)
+        return (y, v, tau), ''
+
     def pressure(self, name, p):
         """Return '' or why chamber pressure p (Pa, absolute) is refused."""
         if not math.isfinite(p) or p <= 0.0 or p > self.p_max:

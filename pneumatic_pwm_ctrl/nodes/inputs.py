@@ -119,18 +119,14 @@ class ActuatorInputs:
 
     # --- callbacks -----------------------------------------------------------------
     def _on_js(self, msg):
-        if len(msg.position) != 1 or len(msg.velocity) != 1 or len(msg.effort) != 1:
-            self.node.reject('joint_states needs one position, velocity and effort')
-            return
-        y, v, tau = msg.position[0], msg.velocity[0], msg.effort[0]
-        reason = self.bounds.joint_state(y, v, tau)
+        values, reason = self.bounds.joint_state_msg(msg)
         if reason:
             self.node.reject(reason)
             return
         t_ns = self._stamp_ok(JS, msg)
         if t_ns is None:
             return
-        self.y, self.v, self.tau = y, v, tau
+        self.y, self.v, self.tau = values
         self._check(JS, t_ns)
 
     def _on_pp(self, msg):

@@ -49,14 +49,11 @@ class OperatorSim(Node, NodeBase):
             self.hand.intent.p = new
 
     def _on_js(self, msg):
-        if len(msg.position) != 1 or len(msg.velocity) != 1:
-            self.reject('joint_states needs one position and one velocity')
-            return
-        y, v = msg.position[0], msg.velocity[0]
-        reason = self.bounds.joint_state(y, v, 0.0)
+        values, reason = self.bounds.joint_state_msg(msg)
         if reason:
             self.reject(reason)
             return
+        y, v, _ = values
         t_ns = self.checked_stamp(self.gate, msg.header.stamp)
         if t_ns is None:
             return

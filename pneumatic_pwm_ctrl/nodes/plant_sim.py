@@ -80,7 +80,7 @@ class PlantSim(Node, NodeBase):
         self.bounds = SensorBounds(safety, self.plant.params.stroke)
         self.force_gate = StampGate('external_force', self.clock.dt_ns, self.lockstep,
                                     safety.max_input_age, safety.max_input_lead)
-        self._last_cmd = None      # monotonic s of the last valid valve_command (realtime)
+        self._last_cmd = None      # monotonic ns of the last valid valve_command (realtime)
         self.disturbance = None
         if self.p.scenario is not None:
             from ..core.scenarios import make_disturbance
@@ -201,7 +201,7 @@ class PlantSim(Node, NodeBase):
         else:
             self.latest_valves = tuple(msg.data)
             self._fresh = True
-            self._last_cmd = time.monotonic()
+            self._last_cmd = time.monotonic_ns()
             self.clear_fault('no_valve_command')
             published = self.counters['samples']
             if published == 0:
@@ -363,25 +363,43 @@ class PlantSim(Node, NodeBase):
         if not self._fresh:
             self.counters['missed_samples'] += 1
         self._fresh = False
-        if self._last_cmd is not None and time.monotonic() - self._last_cmd > self.valve_timeout:
-            if self.latest_valves != CLOSED_VALVES or 'no_valve_command' not in self.faults:
-                self.latest_valves = CLOSED_VALVES
-                if 'no_valve_command' not in self.faults:
-                    self.counters['watchdog_trips'] += 1
-                    self.set_fault('no_valve_command', f'no valid valve_command for more '
-                                   f'than {self.valve_timeout:.3f} s: valves 0000')
         k = self.k
         f = self.f_ext
         if self.disturbance is not None:
             f = self.disturbance(k * self.dt) + f
+        # The valve watchdog acts at the sample where it expires, also inside an
+        # interval the plant advances late (its own process stalled): the valves it
+        # simulates closed then, whenever this tick happens to run.
+        k_close = self._watchdog_sample()
+        if k_close is not None and k_close < k + steps:
+            if k_close > k:
+                self.plant.command(k * self.dt, self.latest_valves)
+                self.plant.advance(k_close * self.dt, f)
+                k = k_close
+            self._valve_watchdog_trip()
         self.plant.command(k * self.dt, self.latest_valves)
         self.applied = self.latest_valves
-        self.plant.advance((k + steps) * self.dt, f)
-        self.k = k + steps
+        self.plant.advance((self.k + steps) * self.dt, f)
+        self.k = self.k + steps
         if self.n_total is not None and self.k >= self.n_total:
             self.finish()
             return
         self._stamp_and_publish(now)
+
+    def _watchdog_sample(self):
+        """Return the sample at which the valve watchdog expires (None: no command yet)."""
+        if self._last_cmd is None:
+            return None
+        expire_ns = self._last_cmd + int(self.valve_timeout * 1e9) - self._t0
+        return max(0, -(-expire_ns // self.clock.dt_ns))
+
+    def _valve_watchdog_trip(self):
+        """Close the valves for want of commands; raise the fault once."""
+        self.latest_valves = CLOSED_VALVES
+        if 'no_valve_command' not in self.faults:
+            self.counters['watchdog_trips'] += 1
+            self.set_fault('no_valve_command', f'no valid valve_command for more than '
+                           f'{self.valve_timeout:.3f} s: valves 0000')
 
     def _stamp_and_publish(self, wall_ns):
         n = self.counters['samples']

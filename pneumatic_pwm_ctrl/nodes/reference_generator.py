@@ -16,7 +16,7 @@ from .common import data_qos, NodeBase, run_node, SampleTime
 from .params import NodeParams
 from ..core.params import ParameterError
 from ..core.references import make_reference
-from ..core.safety import StampGate
+from ..core.safety import SensorBounds, StampGate
 
 KEYS = {'steps': ('levels', 'hold'), 'sine': ('amplitude', 'frequency', 'offset'),
         'sawtooth': ('low', 'high', 'period'), 'file': ('path',)}
@@ -61,6 +61,7 @@ class ReferenceGenerator(Node, NodeBase):
         self.clock = SampleTime(self.p.groups['pwm'].sample_period, mode == 'lockstep')
         self.ref = make_reference(reference_spec(self.p.values))
         safety = self.p.groups['safety']
+        self.bounds = SensorBounds(safety)
         self.gate = StampGate('joint_states', self.clock.dt_ns, mode == 'lockstep',
                               safety.max_input_age, safety.max_input_lead)
         qos = data_qos(mode)
@@ -80,6 +81,10 @@ class ReferenceGenerator(Node, NodeBase):
                 self.reject(f'reference parameters: {exc}')
 
     def _on_js(self, msg):
+        _, reason = self.bounds.joint_state_msg(msg)
+        if reason:
+            self.reject(reason)
+            return
         t_ns = self.checked_stamp(self.gate, msg.header.stamp)
         if t_ns is None:
             return

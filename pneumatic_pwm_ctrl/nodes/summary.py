@@ -61,7 +61,7 @@ def summarize(path):
         t = np.arange(n) * dt
         out.update(kind='teleop', samples=n, simulated_s=n * dt)
         out.update(teleop_metrics(t, m, s, wall))
-        return out
+        return _note_skipped(out, bag)
     ns = '/actuator'
     n, a = _actuator(bag, ns)
     _, ref = reader.reference(bag, ns)
@@ -71,6 +71,13 @@ def summarize(path):
     amp = float(np.ptp(ry)) if n else 0.0
     out.update(kind='position', samples=n, simulated_s=n * dt)
     out.update(position_metrics(t, a['y'][:n], ry, a['valves'][:n], amp) if n > 1 else {})
+    return _note_skipped(out, bag)
+
+
+def _note_skipped(out, bag):
+    """Add how many malformed messages the series left out (a fuzzed or faulty run)."""
+    if bag.skipped:
+        out['malformed_left_out'] = sum(bag.skipped.values())
     return out
 
 

@@ -49,12 +49,9 @@ class TeleopCoordinator(Node, NodeBase):
         self.counters.update(references=0, force_references=0)
 
     def _on_master(self, msg):
-        if len(msg.position) != 1:
-            self.reject('master joint_states needs one position')
-            return
-        reason = self.bounds.joint_state(msg.position[0], 0.0, 0.0)
+        _, reason = self.bounds.joint_state_msg(msg, 'master/joint_states')
         if reason:
-            self.reject('master ' + reason)
+            self.reject(reason)
             return
         t_ns = self.checked_stamp(self.gate_master, msg.header.stamp)
         if t_ns is None:
