@@ -16,7 +16,7 @@ import json
 import os
 from pathlib import Path
 import struct
-from typing import Any, Callable
+from typing import Any, Callable, Collection
 import zlib
 
 import numpy as np
@@ -204,11 +204,13 @@ def _one_line(exc: BaseException) -> str:
     return ' '.join(str(exc).split()) or type(exc).__name__
 
 
-def _with_rosbags(path: Path) -> list[tuple[str, str, int, bytes]]:
-    """Return all messages of path read by rosbags (raises if it cannot)."""
+def _with_rosbags(path: Path, topics: Collection[str] | None = None
+                  ) -> list[tuple[str, str, int, bytes]]:
+    """Return the messages of path (of ``topics`` only, if given) read by rosbags."""
     out = []
     with Reader(path) as reader:
-        for conn, t_ns, raw in reader.messages():
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, t_ns, raw in reader.messages(connections=conns):
             out.append((conn.topic, conn.msgtype, t_ns, bytes(raw)))
     return out
 
@@ -223,12 +225,14 @@ def _storage_files(bagdir: Path, info: dict | None) -> list[Path]:
     return sorted(bagdir.glob('*.mcap'))
 
 
-def read_bag(path: str | os.PathLike[str], *, keep_raw: bool = False) -> BagData:
+def read_bag(path: str | os.PathLike[str], *, keep_raw: bool = False,
+             topics: Collection[str] | None = None) -> BagData:
     """
     Read a bag directory (or a bare .mcap file) into a BagData.
 
     Raises BagError if path is not a bag. Never raises for a bag cut short
-    by a crash: it is read as far as it goes and flagged truncated.
+    by a crash: it is read as far as it goes and flagged truncated.  ``topics``
+    limits what is deserialised (a long run's bag holds /diagnostics and more).
     """
     path = Path(path)
     if not path.exists():
@@ -256,12 +260,12 @@ def read_bag(path: str | os.PathLike[str], *, keep_raw: bool = False) -> BagData
     records = None
     if path.is_dir() and not meta_problem:
         try:
-            records = _with_rosbags(path)
+            records = _with_rosbags(path, topics)
         except Exception as exc:  # noqa: B902 - rosbags raises many types on bad bags
             problems.append(f'rosbags: {_one_line(exc)}')
     if records is None and len(files) == 1 and (problems or not path.is_dir()):
         try:
-            records = _with_rosbags(files[0])
+            records = _with_rosbags(files[0], topics)
         except Exception as exc:  # noqa: B902
             if not path.is_dir():
                 problems.append(f'rosbags: {_one_line(exc)}')
@@ -274,6 +278,8 @@ def read_bag(path: str | os.PathLike[str], *, keep_raw: bool = False) -> BagData
                 break
         records = scan.messages
         problems.append(f'sequential scan kept {len(records)} messages')
+        if topics is not None:
+            records = [r for r in records if r[0] in topics]
     bag = BagData(path=path, parameters=_parameters(bagdir, custom),
                   truncated=bool(problems), message='; '.join(problems), custom_data=custom)
     bag.topics = _group(records, keep_raw)

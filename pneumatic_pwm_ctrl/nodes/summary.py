@@ -21,6 +21,12 @@ from ..core.metrics import position_metrics
 from ..core.params import PlantParams
 
 
+#: The topics the summary reads (a 10-minute realtime bag is mostly other traffic).
+SUMMARY_TOPICS = {f'{ns}/{name}' for ns in ('/actuator', '/master', '/slave')
+                  for name in ('joint_states', 'pressure_p', 'pressure_n', 'load_cell',
+                               'valve_command', 'duty_cycle', 'reference')}
+
+
 def _actuator(bag, ns):
     """Return per-sample arrays of one actuator, cut to the common length."""
     _, y = reader.joint_position(bag, ns)
@@ -43,7 +49,7 @@ def _plant_param(bag, ns, name, default):
 
 def summarize(path):
     """Return a metrics dict for the bag at ``path``."""
-    bag = reader.read_bag(path)
+    bag = reader.read_bag(path, topics=SUMMARY_TOPICS)
     dt = 0.002
     for values in bag.parameters.values():
         if 'pwm.sample_period' in values:
