@@ -134,10 +134,12 @@ graph_wait_pid() {
     return 0
 }
 
+# On SIGINT/SIGTERM: stop every node, print what was recorded, exit 130 (also when
+# the summary cannot be computed from what was recorded).
 graph_interrupted() {
     echo "[graph] stopping every node" >&2
     graph_stop
-    graph_summary
+    graph_summary || echo "[graph] no summary of the bag $bag" >&2
     exit 130
 }
 

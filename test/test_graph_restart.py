@@ -12,7 +12,8 @@ sample (``safety.restart_settle``), and the run goes on.  Checked:
   each, joint_states stamped 0..N-1 without a gap;
 * the kill happened early enough to matter: the plant's /diagnostics show the chain
   stalled at a sample before ``DURATION - 1.2`` s (the respawn takes seconds of wall
-  time, the 1 Hz sim_time repeats);
+  time, the 1 Hz sim_time repeats), the sample the new controller says it joined at;
+* up to that sample the run equals the uninterrupted one value for value;
 * tracking is sane afterwards: RMS(y - y_d) over the last second (a hold after the
   t = 2 s step) within ``RMS_BOUND_MM``; the uninterrupted run (the offline runner,
   which the lockstep graph equals sample for sample) gives 0.72 mm there.
@@ -36,7 +37,7 @@ REPO = Path(__file__).resolve().parents[1]
 DURATION = 4.0                      # simulated s
 DT = 0.002
 N = int(round(DURATION / DT))
-KILL_AFTER = 250                    # joint_states samples in the bag before the kill
+KILL_AFTER = 100                    # joint_states samples in the bag before the kill
 RMS_BOUND_MM = 3.0                  # last second; uninterrupted: 0.72 mm
 START_BOUND = 240.0                 # s until the run records samples (loaded machine)
 
@@ -100,15 +101,18 @@ def test_lockstep_loop_resumes_after_controller_sigkill(tmp_path):
     _, duty = reader.duty_cycles(data, '/actuator')
     _, valves = reader.valve_states(data, '/actuator')
     _, ref = reader.reference(data, '/actuator')
-    assert len(y) == len(duty) == len(valves) == len(ref) == N
+    counts = {t: len(v) for t, v in data.topics.items()}
+    assert len(y) == len(duty) == len(valves) == len(ref) == N, \
+        f'ROS_DOMAIN_ID {run.domain_id}: {counts}; parameters of {sorted(data.parameters)}'
     np.testing.assert_array_equal(t_ns, np.arange(N, dtype=np.int64) * int(DT * 1e9))
 
-    stalls = _stalled_at(data)
+    # The chain waits at the sample the killed controller did not answer: the plant's
+    # 1 Hz sim_time repeats there, and the new controller logs where it joined.
+    stalls = [t for t in _stalled_at(data) if t >= (flushed - 1) * DT]
     assert stalls, 'the plant never reported a stalled sim_time: was the kill too late?'
-    kill_t = stalls[0]
-    assert flushed * DT <= kill_t + DT < DURATION - 1.2, (flushed, stalls, joined)
-    if joined:
-        assert abs(float(joined[0]) - kill_t) <= 0.01, (joined, stalls)
+    kill_t = float(joined[0]) if joined else stalls[0]
+    assert any(abs(kill_t - t) < DT / 2 for t in stalls), (joined, stalls)
+    assert kill_t < DURATION - 1.2, (flushed, stalls, joined)
 
     scenario = load_scenario('E1')
     scenario.duration = DURATION

@@ -201,8 +201,11 @@ def test_sigterm_to_a_node_ends_the_run_with_complete_bag(tmp_path, name, namesp
         pid = run.node_pid(name, namespace, timeout=5.0)
         assert pid is not None, f'no {namespace} {name} among {run.pids()}'
         before = run.pids()
+        t0 = time.monotonic()
         os.kill(pid, signal.SIGTERM)
         rc = run.wait(timeout=STOP_BOUND)
+        print(f'SIGTERM to {namespace} {name}: exit {rc} after {time.monotonic() - t0:.1f} s')
+        print(run.stderr)
         assert rc == 1, f'teleop_pair.sh exited {rc}\n{run.stdout}\n{run.stderr}'
         label = name if namespace == '/' else f'{namespace.strip("/")}_{name}'
         assert 'exited early' in run.stderr or 'a plant ended' in run.stderr, run.stderr
@@ -238,6 +241,7 @@ def test_sigkill_to_recorder_leaves_readable_bag(tmp_path):
         assert read.get(topic, 0) >= n, (topic, read.get(topic), n)
     t_ns, _ = reader.joint_position(data, '/actuator')
     np.testing.assert_array_equal(t_ns, np.arange(len(t_ns), dtype=np.int64) * DT_NS)
+    print(f'ROS_DOMAIN_ID {run.domain_id}: flushed {flushed_total}, read {read}')
 
 
 # --- the recorder's unusable stamps (in-process, no graph) ---------------------------

@@ -11,10 +11,12 @@ cannot be a time (negative sec, nanosec >= 1e9, too few bytes) is replaced by th
 receive time (the node clock) and counted as ``bad_stamps``; a message the bag
 refuses is counted as ``write_errors``; neither stops the recorder.
 
-On close the recorder logs ``bag closed: N messages on M topics`` and stores the
-per-topic counts of what it received as JSON in custom_data[COUNTS_KEY]
-(:func:`recorded_counts` reads them back), so the bag can be checked against
-what arrived.
+With ``idle_exit`` the recorder closes the bag once no sample topic delivered for
+that long (in lockstep: and /clock has no publisher any more, so a chain waiting for
+a respawned node is not taken for the end).  On close it logs ``bag closed: N
+messages on M topics`` and stores the per-topic counts of what it received as JSON
+in custom_data[COUNTS_KEY] (:func:`recorded_counts` reads them back), so the bag
+can be checked against what arrived.
 
 The parameters of every other node in the graph are fetched asynchronously with
 the parameter services (list_parameters, get_parameters) as nodes appear, kept up
@@ -210,8 +212,17 @@ class BagRecorder(Node, NodeBase):
 
     # --- end ---------------------------------------------------------------------
     def _idle_check(self):
+        """
+        Close the bag after ``idle_exit`` s without sample data (the run is over).
+
+        In lockstep a stalled chain is not the end while the clock owner is still in
+        the graph: a controller being respawned (--respawn) may take longer than
+        ``idle_exit`` to rejoin.
+        """
         if self._last_data is not None and \
                 time.monotonic() - self._last_data > self.p['idle_exit']:
+            if self.lockstep and self.count_publishers('/clock') > 0:
+                return
             self.get_logger().info(f'no data for {self.p["idle_exit"]} s: closing the bag')
             self.finish()
 
