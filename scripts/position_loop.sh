@@ -73,14 +73,15 @@ ns=/actuator
 trap graph_interrupted INT TERM
 echo "[position_loop] $scenario $controller, $clock, bag $bag, ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}"
 graph_start bag_recorder bag_recorder / "${common[@]}" -p "bag_path:=$bag" \
-    -p "namespaces:=$ns" -p idle_exit:=3.0
+    -p "namespaces:=$ns" -p idle_exit:=3.0 \
+    -p "wait_for_nodes:=$ns/reference_generator,$ns/position_controller,$ns/pwm_scheduler,$ns/plant_sim"
 recorder_pid="${graph_pids[-1]}"
 graph_start reference_generator reference_generator "$ns" "${common[@]}"
 graph_start position_controller position_controller "$ns" "${common[@]}" -p "law:=$controller"
 graph_start pwm_scheduler pwm_scheduler "$ns" "${common[@]}" \
     -p "mode_per_sample:=$mode_per_sample"
 graph_start plant_sim plant_sim "$ns" "${common[@]}" -p clock_owner:=true -p "seed:=$seed" \
-    -p "duration:=$duration" \
+    -p "duration:=$duration" -p wait_for_recorder:=/bag_recorder \
     -p "wait_for_nodes:=/bag_recorder,$ns/reference_generator,$ns/position_controller,$ns/pwm_scheduler"
 plant_pid="${graph_pids[-1]}"
 

@@ -69,7 +69,8 @@ plant=(-p "duration:=$duration")
 trap graph_interrupted INT TERM
 echo "[teleop_pair] E7, $modes modes, $clock, ${duration} s, bag $bag, ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}"
 graph_start bag_recorder bag_recorder / "${common[@]}" -p "bag_path:=$bag" \
-    -p namespaces:=/master,/slave -p idle_exit:=3.0
+    -p namespaces:=/master,/slave -p idle_exit:=3.0 \
+    -p "wait_for_nodes:=/teleop_coordinator,/master/force_controller,/master/pwm_scheduler,/master/operator_sim,/slave/position_controller,/slave/pwm_scheduler,/slave/plant_sim,/master/plant_sim"
 recorder_pid="${graph_pids[-1]}"
 graph_start teleop_coordinator teleop_coordinator / "${common[@]}"
 graph_start master_force_controller force_controller /master "${common[@]}" -p "modes:=$modes"
@@ -79,11 +80,11 @@ graph_start slave_position_controller position_controller /slave "${common[@]}" 
     -p "law:=MBC$modes"
 graph_start slave_pwm_scheduler pwm_scheduler /slave "${common[@]}"
 graph_start slave_plant_sim plant_sim /slave "${common[@]}" "${plant[@]}" \
-    -p plant_group:=slave_plant -p "seed:=$((seed + 1))"
+    -p plant_group:=slave_plant -p "seed:=$((seed + 1))" -p wait_for_recorder:=/bag_recorder
 slave_pid="${graph_pids[-1]}"
 graph_start master_plant_sim plant_sim /master "${common[@]}" "${plant[@]}" \
     -p plant_group:=master_plant -p "seed:=$seed" -p clock_owner:=true \
-    -p wait_for_external_force:=true -p lockstep_peers:=/slave \
+    -p wait_for_external_force:=true -p lockstep_peers:=/slave -p wait_for_recorder:=/bag_recorder \
     -p "wait_for_nodes:=/bag_recorder,/teleop_coordinator,/master/force_controller,/master/pwm_scheduler,/master/operator_sim,/slave/position_controller,/slave/pwm_scheduler,/slave/plant_sim"
 master_pid="${graph_pids[-1]}"
 

@@ -18,6 +18,14 @@ messages on M topics`` and stores the per-topic counts of what it received as JS
 in custom_data[COUNTS_KEY] (:func:`recorded_counts` reads them back), so the bag
 can be checked against what arrived.
 
+Ready handshake: with ``wait_for_nodes`` the recorder publishes ``~/ready``
+(std_msgs/String, TRANSIENT_LOCAL) once every one of those nodes is in its graph
+and every publisher it sees on a recorded topic is matched to its subscription,
+held for READY_HOLD s; a plant with ``wait_for_recorder`` starts sample 0 only
+then.  Without it, DDS discovery that is seconds late under load (seen: the
+recorder matched a scheduler only at sample 1084) loses the first samples.  After
+READY_GIVE_UP s it reports ready anyway, naming what is unmatched.
+
 The parameters of every other node in the graph are fetched asynchronously with
 the parameter services (list_parameters, get_parameters) as nodes appear, kept up
 to date from /parameter_events, and stored with the bag (custom_data and
@@ -42,6 +50,11 @@ META_TOPICS = ('/diagnostics', '/parameter_events')
 #: custom_data key of the per-topic counts of the messages received ({topic: n}, JSON).
 COUNTS_KEY = 'pneumatic_pwm_ctrl/recorder_counts'
 NS_PER_S = 1_000_000_000
+#: Ready once everything is matched for this long (s): endpoints are discovered one
+#: by one, a node's list can be momentarily incomplete.
+READY_HOLD = 0.5
+#: Report ready anyway after this long (s), naming the unmatched publishers.
+READY_GIVE_UP = 60.0
 
 
 def recorded_counts(custom_data):
@@ -106,10 +119,11 @@ class BagRecorder(Node, NodeBase):
         topics['/diagnostics'] = (graph_spec.DIAG, False)
         topics['/parameter_events'] = (graph_spec.PEV, False)
         self.counts = {}
+        self.subs = {}
         meta_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         for topic, (msgtype, unstamped) in topics.items():
             self.counts[topic] = 0
-            self.create_subscription(
+            self.subs[topic] = self.create_subscription(
                 message_class(msgtype), topic,
                 self._make_callback(topic, msgtype, unstamped, topic in META_TOPICS),
                 meta_qos if topic in META_TOPICS else qos, raw=True)
@@ -123,6 +137,18 @@ class BagRecorder(Node, NodeBase):
         self.create_timer(1.0, self._discover, clock=steady)
         if self.p['idle_exit'] > 0:
             self.create_timer(0.2, self._idle_check, clock=steady)
+        self.wait_nodes = [n.strip() for n in self.p['wait_for_nodes'].split(',')
+                           if n.strip()]
+        self._ready_timer = None
+        self._matched_since = None
+        self._ready_started = time.monotonic()
+        if self.wait_nodes:
+            from rclpy.qos import DurabilityPolicy
+            from std_msgs.msg import String
+            self._ready_pub = self.create_publisher(
+                String, '~/ready', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            self._ready_timer = self.create_timer(0.1, self._ready_check, clock=steady)
         self.counters.update(messages=0, bad_stamps=0, write_errors=0)
 
     @staticmethod
@@ -165,6 +191,51 @@ class BagRecorder(Node, NodeBase):
             if not meta:
                 self._last_data = time.monotonic()
         return callback
+
+    # --- ready handshake ---------------------------------------------------------
+    def unmatched(self):
+        """Return what keeps the recorder from being ready ([] when it is)."""
+        names = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
+        missing = [f'node {n}' for n in self.wait_nodes if n not in names]
+        if missing:
+            return missing
+        out = []
+        for fqn in self.wait_nodes:
+            ns, _, name = fqn.rpartition('/')
+            pubs = self.get_publisher_names_and_types_by_node(name, ns or '/')
+            if not pubs:
+                out.append(f'publishers of {fqn}')
+        for topic, sub in self.subs.items():
+            if topic in META_TOPICS:
+                continue
+            seen = self.count_publishers(topic)
+            if sub.get_publisher_count() < seen:
+                out.append(f'{topic} ({sub.get_publisher_count()} of {seen} publishers)')
+        return out
+
+    def _ready_check(self):
+        from std_msgs.msg import String
+        waiting = self.unmatched()
+        now = time.monotonic()
+        if waiting:
+            self._matched_since = None
+            if now - self._ready_started < READY_GIVE_UP:
+                self.get_logger().info(f'waiting to match: {", ".join(waiting)}',
+                                       throttle_duration_sec=5.0)
+                return
+            text = f'ready without: {", ".join(waiting)}'
+            self.get_logger().warning(text)
+        else:
+            if self._matched_since is None:
+                self._matched_since = now
+            if now - self._matched_since < READY_HOLD:
+                return
+            n = sum(sub.get_publisher_count() for t, sub in self.subs.items()
+                    if t not in META_TOPICS)
+            text = f'ready: {n} publishers matched'
+            self.get_logger().info(text)
+        self._ready_timer.cancel()
+        self._ready_pub.publish(String(data=text))
 
     # --- parameters --------------------------------------------------------------
     def _discover(self):

@@ -19,7 +19,8 @@ Lockstep protocol (clock_mode lockstep, every node use_sim_time):
    ``lockstep_peers`` reported lockstep_ready t_{k+1}.
 
 Before sample 0 the owner waits until the nodes in ``wait_for_nodes`` are in the
-graph and its own endpoints are matched, then ``startup_delay``.  Every plant
+graph, its own endpoints are matched and (``wait_for_recorder``) the bag recorder
+reported that it matched every publisher, then ``startup_delay``.  Every plant
 stops after ``duration`` (the sample count of the offline runner).
 
 Realtime: a wall timer at the sample rate steps the plant with the latest valve
@@ -115,6 +116,15 @@ class PlantSim(Node, NodeBase):
         self.peers = []
         self._graph_up_at = None
         self._start_timer = None
+        self.wait_recorder = self.p['wait_for_recorder'].strip().rstrip('/')
+        self._recorder_ready = not self.wait_recorder
+        if self.wait_recorder:
+            from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+            from std_msgs.msg import String
+            self.create_subscription(
+                String, f'{self.wait_recorder}/ready', self._on_recorder_ready,
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL))
         if self.lockstep:
             if self.owner:
                 self.pub_clock = self.create_publisher(Clock, '/clock', qos)
@@ -308,10 +318,17 @@ class PlantSim(Node, NodeBase):
         elif kc > self.k:
             self.pending_clock = kc
 
+    def _on_recorder_ready(self, msg):
+        if not self._recorder_ready:
+            self._recorder_ready = True
+            self.get_logger().info(f'{self.wait_recorder}: {msg.data}')
+
     def _startup_check(self):
         """Start sample 0 once the graph is up and settled (lockstep owner, realtime)."""
         names = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
         missing = [n for n in self.wait_nodes if n not in names]
+        if not self._recorder_ready:
+            missing.append(f'{self.wait_recorder}/ready')
         matched = (self.pub_js.get_subscription_count() > 0
                    and self.count_publishers(self.resolve_topic_name('valve_command')) > 0)
         if self.wait_ext:

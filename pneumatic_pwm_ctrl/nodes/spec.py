@@ -95,6 +95,9 @@ NODES = {
                   '(/ns/name) that must be up before sample 0', True),
             Param('startup_delay', 1.0, 'clock owner: settle time after the graph is up '
                   'before sample 0 (s)', True, (0.0, 60.0)),
+            Param('wait_for_recorder', '', 'clock owner or realtime plant: start sample 0 '
+                  'only after this bag_recorder (/ns/name) published <name>/ready; '
+                  "'' = do not wait", True),
         ],
         'topics': [
             Topic('joint_states', JS, 'pub', SAMPLE),
@@ -108,6 +111,8 @@ NODES = {
             Topic('lockstep_ready', CLOCK, 'pub', SAMPLE, 'lockstep, follower'),
             Topic('<peer>/lockstep_ready', CLOCK, 'sub', SAMPLE,
                   'lockstep, clock owner with lockstep_peers'),
+            Topic('<recorder>/ready', 'std_msgs/msg/String', 'sub', 'once',
+                  'wait_for_recorder'),
             DIAG_TOPIC,
         ],
     },
@@ -241,12 +246,16 @@ NODES = {
             Param('idle_exit', 0.0, 'close the bag and exit when no sample topic delivered '
                   'for this long after the first (s); 0 = run until stopped', True,
                   (0.0, 3600.0)),
+            Param('wait_for_nodes', '', 'comma-separated nodes (/ns/name) whose publishers '
+                  'must all be matched before ~/ready is published; \'\' = no handshake',
+                  True),
         ],
         'topics': [
             Topic('<ns>/<every actuator topic>', '(as published)', 'sub', SAMPLE),
             Topic('/clock', CLOCK, 'sub', SAMPLE),
             Topic('/diagnostics', DIAG, 'sub', '1 Hz per node'),
             Topic('/parameter_events', PEV, 'sub', 'on change'),
+            Topic('~/ready', 'std_msgs/msg/String', 'pub', 'once', 'wait_for_nodes'),
         ],
     },
 }
