@@ -107,6 +107,7 @@ graph_stop() {
         if ! graph_wait_pid "$pid" 10; then
             echo "[graph] $(graph_label "$pid") did not stop within 10 s: SIGKILL" >&2
             kill -KILL "$pid" 2>/dev/null || true
+            wait "$pid" 2>/dev/null || true   # reaped before the script goes on or exits
         fi
     done
 }

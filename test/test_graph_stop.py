@@ -140,8 +140,13 @@ def _last_sim_time(data, node):
     return last
 
 
-def _assert_all_gone(run):
+def _assert_all_gone(run, grace=3.0):
+    """Assert no process of the run is left (a SIGKILLed one gets ``grace`` s to go)."""
+    deadline = time.monotonic() + grace
     left = run.pids()
+    while left and time.monotonic() < deadline:
+        time.sleep(0.1)
+        left = run.pids()
     assert not left, f'processes of the run still alive: {left}'
 
 

@@ -4,8 +4,8 @@ Closed-loop runners for the scenarios (offline: plant + law + PWM, no ROS).
 The loop order per sample k at t_k = k T_s is the one the ROS graph follows in
 lockstep: plant measures -> reference -> law -> scheduler -> plant.command(t_k) ->
 plant.advance(t_{k+1}); every law runs behind the same core.safety.GuardedLaw (soft
-position limits, output check) as in the controller nodes.  Runs stop cleanly on KeyboardInterrupt and keep what was
-simulated (``interrupted`` is then True).
+position limits, output check) as in the controller nodes.  Runs stop cleanly on
+KeyboardInterrupt and keep what was simulated (``interrupted`` is then True).
 """
 
 from dataclasses import dataclass, field

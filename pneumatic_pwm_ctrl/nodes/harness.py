@@ -9,10 +9,12 @@ happened.  ``node_pid`` finds one node's process among the script's descendants
 alive, so fault tests can signal a single node.  No rclpy import here.
 """
 
+import contextlib
 import os
 import random
 import signal
 import subprocess
+import threading
 import time
 
 
@@ -150,6 +152,27 @@ def kill_group(proc, grace=5.0):
         pass
 
 
+@contextlib.contextmanager
+def _sigint_default():
+    """
+    Let a child started here receive SIGINT even if this process ignores it.
+
+    A test run launched in the background of a non-interactive shell (``cmd &``)
+    starts with SIGINT ignored; its children inherit that, and bash cannot trap a
+    signal ignored at entry, so Ctrl-C to the script would do nothing.  The default
+    disposition is restored for the Popen call only (main thread only).
+    """
+    restore = None
+    if threading.current_thread() is threading.main_thread() and \
+            signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        restore = signal.signal(signal.SIGINT, signal.SIG_DFL)
+    try:
+        yield
+    finally:
+        if restore is not None:
+            signal.signal(signal.SIGINT, restore)
+
+
 class GraphRun:
     """A graph script run: ``with GraphRun(repo, script, args) as run: run.wait(t)``."""
 
@@ -169,12 +192,13 @@ class GraphRun:
         self.wall_s = None
 
     def __enter__(self):
-        """Start the script in its own session (process group)."""
+        """Start the script in its own session (process group), SIGINT not ignored."""
         self.t0 = time.monotonic()
-        self.proc = subprocess.Popen(
-            self.cmd, cwd=self.cwd, env=graph_env(self.domain_id), stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            start_new_session=True)
+        with _sigint_default():
+            self.proc = subprocess.Popen(
+                self.cmd, cwd=self.cwd, env=graph_env(self.domain_id),
+                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                text=True, start_new_session=True)
         return self
 
     def pids(self):

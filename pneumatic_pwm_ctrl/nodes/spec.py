@@ -247,7 +247,7 @@ NODES = {
                   'for this long after the first (s); 0 = run until stopped', True,
                   (0.0, 3600.0)),
             Param('wait_for_nodes', '', 'comma-separated nodes (/ns/name) whose publishers '
-                  'must all be matched before ~/ready is published; \'\' = no handshake',
+                  "must all be matched before ~/ready is published; '' = no handshake",
                   True),
         ],
         'topics': [
