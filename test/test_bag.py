@@ -445,3 +445,17 @@ def test_series_leave_out_malformed_messages_and_count_them(tmp_path):
     t, v = valve_states(bag, '/a')
     assert list(t) == [0] and v.shape == (1, 4)
     assert bag.skipped == {'/a/joint_states': 1, '/a/valve_command': 1}
+
+
+def test_custom_data_set_on_an_open_bag_reads_back(tmp_path):
+    from pneumatic_pwm_ctrl.bag.reader import read_bag
+    from pneumatic_pwm_ctrl.bag.writer import BagError, BagWriter
+    w = BagWriter(tmp_path / 'b', {})
+    w.open()
+    w.set_custom_data('pneumatic_pwm_ctrl/test', '{"n": 3}')
+    with pytest.raises(BagError):
+        w.set_custom_data('k', 3)
+    w.close()
+    assert read_bag(tmp_path / 'b').custom_data['pneumatic_pwm_ctrl/test'] == '{"n": 3}'
+    with pytest.raises(BagError):
+        w.set_custom_data('k', 'v')

@@ -188,6 +188,16 @@ class BagWriter:
                           '--params-file)\n' + (_dump_yaml(params) if params else '{}\n'))
             self._meta_count = -1
 
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Store a string under ``key`` in the bag's custom_data (written at close)."""
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise BagError('custom_data keys and values must be strings')
+        with self._lock:
+            if self._writer is None:
+                raise BagError(f'{self.path}: bag is not open')
+            self._writer.set_custom_data(key, value)
+            self._meta_count = -1
+
     @property
     def closed(self) -> bool:
         """Whether close() has run."""

@@ -327,10 +327,7 @@ class BagRecorder(Node, NodeBase):
             try:
                 self.bag.set_parameters(params)
             finally:
-                # BagWriter has no custom_data setter of its own: the rosbags writer's.
-                rosbags_writer = getattr(self.bag, '_writer', None)
-                if rosbags_writer is not None:
-                    rosbags_writer.set_custom_data(COUNTS_KEY, json.dumps(counts))
+                self.bag.set_custom_data(COUNTS_KEY, json.dumps(counts))
         finally:
             self.bag.close()
         total = sum(counts.values())
