@@ -9,20 +9,8 @@ forwarded.
 """
 
 import math
-import os
 
 from pneumatic_pwm_ctrl.nodes import spec
-from pneumatic_pwm_ctrl.nodes.harness import pick_domain_id
-import pytest
-import rclpy
-
-
-@pytest.fixture(scope='module')
-def ros():
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    rclpy.init(domain_id=pick_domain_id())
-    yield
-    rclpy.try_shutdown()
 
 
 def _param(name, value):

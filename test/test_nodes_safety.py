@@ -12,7 +12,6 @@ at start-up and at run time and change nothing.
 """
 
 import math
-import os
 import time
 
 from pneumatic_pwm_ctrl.core.params import ParameterError
@@ -20,17 +19,8 @@ from pneumatic_pwm_ctrl.core.safety import CLOSED_VALVES, SAFE_DUTY
 from pneumatic_pwm_ctrl.core.validation import check_duty
 from pneumatic_pwm_ctrl.nodes.harness import pick_domain_id
 import pytest
-import rclpy
 
 DT_NS = 2_000_000
-
-
-@pytest.fixture(scope='module')
-def ros():
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    rclpy.init(domain_id=pick_domain_id())
-    yield
-    rclpy.try_shutdown()
 
 
 def _param(name, value):

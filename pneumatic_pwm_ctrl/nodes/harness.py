@@ -132,24 +132,16 @@ def kill_group(proc, grace=5.0):
         pgid = os.getpgid(proc.pid)
     except ProcessLookupError:
         pgid = None
-    if pgid is not None:
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        if pgid is not None:
+            try:
+                os.killpg(pgid, sig)
+            except ProcessLookupError:
+                pass
         try:
-            os.killpg(pgid, signal.SIGTERM)
-        except ProcessLookupError:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
             pass
-    try:
-        proc.wait(timeout=grace)
-    except subprocess.TimeoutExpired:
-        pass
-    if pgid is not None:
-        try:
-            os.killpg(pgid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-    try:
-        proc.wait(timeout=grace)
-    except subprocess.TimeoutExpired:
-        pass
 
 
 @contextlib.contextmanager

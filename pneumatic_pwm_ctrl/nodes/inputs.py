@@ -118,63 +118,47 @@ class ActuatorInputs:
             self.on_sample(t_ns)
 
     # --- callbacks -----------------------------------------------------------------
-    def _on_js(self, msg):
-        values, reason = self.bounds.joint_state_msg(msg)
+    def _take(self, which, msg, reason):
+        """Return the message's stamp if its content (``reason``) and stamp pass, else None."""
         if reason:
             self.node.reject(reason)
-            return
-        t_ns = self._stamp_ok(JS, msg)
-        if t_ns is None:
-            return
-        self.y, self.v, self.tau = values
-        self._check(JS, t_ns)
+            return None
+        return self._stamp_ok(which, msg)
+
+    def _on_js(self, msg):
+        values, reason = self.bounds.joint_state_msg(msg)
+        t_ns = self._take(JS, msg, reason)
+        if t_ns is not None:
+            self.y, self.v, self.tau = values
+            self._check(JS, t_ns)
 
     def _on_pp(self, msg):
         p = msg.fluid_pressure
-        reason = self.bounds.pressure('pressure_p', p)
-        if reason:
-            self.node.reject(reason)
-            return
-        t_ns = self._stamp_ok(PP, msg)
-        if t_ns is None:
-            return
-        self.p_p = p
-        self._check(PP, t_ns)
+        t_ns = self._take(PP, msg, self.bounds.pressure('pressure_p', p))
+        if t_ns is not None:
+            self.p_p = p
+            self._check(PP, t_ns)
 
     def _on_pn(self, msg):
         p = msg.fluid_pressure
-        reason = self.bounds.pressure('pressure_n', p)
-        if reason:
-            self.node.reject(reason)
-            return
-        t_ns = self._stamp_ok(PN, msg)
-        if t_ns is None:
-            return
-        self.p_n = p
-        self._check(PN, t_ns)
+        t_ns = self._take(PN, msg, self.bounds.pressure('pressure_n', p))
+        if t_ns is not None:
+            self.p_n = p
+            self._check(PN, t_ns)
 
     def _on_lc(self, msg):
         f = msg.wrench.force.x
-        reason = self.bounds.force('load_cell', f)
-        if reason:
-            self.node.reject(reason)
-            return
-        t_ns = self._stamp_ok(LC, msg)
-        if t_ns is None:
-            return
-        self.force = f
-        self._check(LC, t_ns)
+        t_ns = self._take(LC, msg, self.bounds.force('load_cell', f))
+        if t_ns is not None:
+            self.force = f
+            self._check(LC, t_ns)
 
     def _on_ref(self, msg):
         ref, reason = self.parse_reference(msg, self.bounds)
-        if reason:
-            self.node.reject(reason)
-            return
-        t_ns = self._stamp_ok(REF, msg)
-        if t_ns is None:
-            return
-        self.ref = ref
-        self._check(REF, t_ns)
+        t_ns = self._take(REF, msg, reason)
+        if t_ns is not None:
+            self.ref = ref
+            self._check(REF, t_ns)
 
 
 def parse_trajectory(msg, bounds):
