@@ -202,7 +202,7 @@
       max_input_age: 0.05
       # realtime: a header stamp ahead of the receiving clock by more than this is rejected (one host, one clock); s [0, 10]. Source: ASSUMPTION: 5 samples
       max_input_lead: 0.01
-      # soft position limits at +-(model.stroke/2 - margin): beyond them the controller holds M1 (latched); m [0, 1]. Source: ASSUMPTION: 4 mm before the end stops; the largest |y| of the offline E1-E7 runs is 35.3 mm (E3, SC3)
+      # soft position limits at +-(model.stroke/2 - margin): beyond them the controller holds M1 (latched); m [0, 1]. Source: ASSUMPTION: 4 mm before the end stops; the largest |y| of the offline E1-E7 runs is 35.3 mm (E3, SC3; bench/soft_limit_margin.py)
       soft_limit_margin: 0.004
       # a latched soft limit clears itself once the piston is this far back inside the window; m [0, 0.1]. Source: ASSUMPTION: 100x the 0.02 mm position noise
       soft_limit_hysteresis: 0.002

@@ -436,7 +436,8 @@ class SafetyParams(ParamSet):
                                     'soft position limits at +-(model.stroke/2 - margin): '
                                     'beyond them the controller holds M1 (latched)',
                                     'ASSUMPTION: 4 mm before the end stops; the largest |y| '
-                                    'of the offline E1-E7 runs is 35.3 mm (E3, SC3)')
+                                    'of the offline E1-E7 runs is 35.3 mm (E3, SC3; '
+                                    'bench/soft_limit_margin.py)')
     soft_limit_hysteresis: float = spec(0.002, 'm', 0.0, 0.1,
                                         'a latched soft limit clears itself once the piston '
                                         'is this far back inside the window',
