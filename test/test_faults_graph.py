@@ -373,7 +373,9 @@ def test_killed_controller_is_respawned_and_the_loop_resumes(loop):
     FASTDDS_BUILTIN_TRANSPORTS=UDPv4; suspected: the Fast DDS shared-memory port
     health check, default timeout 1000 ms, on the dead participant); a new
     controller process publishes duty_cycle within RESPAWN; then the scheduler's
-    fault clears (OK within RECOVER of the first new duty).
+    fault clears (OK within RECOVER of the first new duty), and the new controller is
+    OK within RECOVER, or (the piston reached an end stop during the outage) reports
+    soft_limit and is OK within RECOVER of ``~/clear_fault``.
     """
     probe = loop.probe
     bound = _timeout(loop, SCHED, 'duty_timeout') + SLACK + KILL_STALL
@@ -398,8 +400,19 @@ def test_killed_controller_is_respawned_and_the_loop_resumes(loop):
     t_back = duty[0].t
     assert probe.wait_for(lambda: _recovered(loop, SCHED, t_back), RECOVER), \
         f'scheduler fault stays: {probe.diag(SCHED, t_back)}'
-    assert probe.wait_for(lambda: _recovered(loop, CTRL, t_back), RECOVER), \
-        f'new controller not OK: {probe.diag(CTRL, t_back)}'
+    if not probe.wait_for(lambda: _recovered(loop, CTRL, t_back), RECOVER):
+        # The outage can leave the piston at an end stop: the scheduler and the plant
+        # each hold the last valve_command for their 50 ms timeout, and a CI run saw a
+        # Fast DDS stall freeze both right after a (1, 0, 0, 1) pulse, which drove the
+        # piston from mid-stroke to y = +50 mm.  The new controller then rightly starts
+        # latched in soft_limit; the operator's ~/clear_fault lets the loop resume.
+        latched = _error_with(loop, CTRL, 'soft_limit', t_kill)
+        assert latched, f'new controller not OK: {probe.diag(CTRL, t_back)}'
+        t_clear = time.monotonic()
+        ok, message = probe.trigger(f'{CTRL}/clear_fault')
+        assert ok, message
+        assert probe.wait_for(lambda: _recovered(loop, CTRL, t_clear), RECOVER), \
+            f'new controller not OK after clear_fault: {probe.diag(CTRL, t_clear)}'
     assert set(loop.procs) >= set(LOOP_NODES) and not _all_alive(loop)
 
 

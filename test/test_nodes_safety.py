@@ -284,7 +284,12 @@ def test_node_refuses_to_start_with_a_bad_parameter(node, arg, words):
 
 
 def test_realtime_plant_closes_its_valves_where_the_watchdog_expires_inside_a_late_tick(ros):
-    """A tick that comes 0.2 s late (the plant's process stalled) still closes at t_c."""
+    """
+    A tick that comes 0.2 s late (the plant's process stalled) still closes at t_c.
+
+    The ERROR status published at once at the trip says valves 0000 (a CI run saw
+    it report the valves of the last command: it was published before they closed).
+    """
     from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
     from pneumatic_pwm_ctrl.nodes.plant_sim import PlantSim
     from std_msgs.msg import UInt8MultiArray
@@ -293,14 +298,24 @@ def test_realtime_plant_closes_its_valves_where_the_watchdog_expires_inside_a_la
         dt_ns = node.clock.dt_ns
         node._on_valves(UInt8MultiArray(data=[1, 0, 0, 1]))     # pressurise P, vent N
         now = time.monotonic_ns()
-        node._t0 = now - 100 * dt_ns - dt_ns // 2               # 100 samples are due
+        node._t0 = now - dt_ns - dt_ns // 2                      # one sample is due
         node._prev_tick = now
+        node._tick()
+        assert node.k == 1 and node.applied == (1, 0, 0, 1)
+        node._t0 -= 99 * dt_ns                                    # 100 samples are due
         node._last_cmd = node._t0 + 5 * dt_ns - int(node.valve_timeout * 1e9)
+        statuses = []
+        node._diag_pub.publish = lambda arr: statuses.extend(arr.status)
         node._tick()
         assert node.k >= 100 and node.applied == CLOSED_VALVES
         assert 'no_valve_command' in node.faults
+        # The ERROR published at the trip already reports the valves it closed.
+        assert len(statuses) == 1 and statuses[0].level == bytes([2])
+        assert {kv.key: kv.value for kv in statuses[0].values}['valves'] == '0000'
         ref = PneumaticPlant(node.plant.params, node.p['seed'])
         ref.command(0.0, (1, 0, 0, 1))
+        ref.advance(node.dt)
+        ref.command(node.dt, (1, 0, 0, 1))
         ref.advance(5 * node.dt)
         ref.command(5 * node.dt, CLOSED_VALVES)
         ref.advance(node.k * node.dt)

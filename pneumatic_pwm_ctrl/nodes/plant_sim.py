@@ -388,14 +388,19 @@ class PlantSim(Node, NodeBase):
         # interval the plant advances late (its own process stalled): the valves it
         # simulates closed then, whenever this tick happens to run.
         k_close = self._watchdog_sample()
-        if k_close is not None and k_close < k + steps:
+        tripped = k_close is not None and k_close < k + steps
+        if tripped:
             if k_close > k:
                 self.plant.command(k * self.dt, self.latest_valves)
                 self.plant.advance(k_close * self.dt, f)
                 k = k_close
-            self._valve_watchdog_trip()
+            self.latest_valves = CLOSED_VALVES
         self.plant.command(k * self.dt, self.latest_valves)
         self.applied = self.latest_valves
+        if tripped:
+            # Raised after the valves are applied: the ERROR status it publishes at
+            # once must already report valves 0000.
+            self._raise_valve_fault()
         self.plant.advance((self.k + steps) * self.dt, f)
         self.k = self.k + steps
         if self.n_total is not None and self.k >= self.n_total:
@@ -410,9 +415,8 @@ class PlantSim(Node, NodeBase):
         expire_ns = self._last_cmd + int(self.valve_timeout * 1e9) - self._t0
         return max(0, -(-expire_ns // self.clock.dt_ns))
 
-    def _valve_watchdog_trip(self):
-        """Close the valves for want of commands; raise the fault once."""
-        self.latest_valves = CLOSED_VALVES
+    def _raise_valve_fault(self):
+        """Report the valves closed for want of commands; raise the fault once."""
         if 'no_valve_command' not in self.faults:
             self.counters['watchdog_trips'] += 1
             self.set_fault('no_valve_command', f'no valid valve_command for more than '
