@@ -324,3 +324,24 @@ def test_realtime_plant_closes_its_valves_where_the_watchdog_expires_inside_a_la
         assert not node.faults
     finally:
         node.destroy_node()
+
+
+def test_lockstep_plant_reports_a_stall_from_its_timer_not_from_its_report(ros):
+    """lockstep_stalled comes from the 1 Hz check; building a report changes nothing."""
+    from pneumatic_pwm_ctrl.nodes.plant_sim import PlantSim, STALL_AFTER
+    node = PlantSim(parameter_overrides=[_param('clock_mode', 'lockstep')])
+    try:
+        statuses = []
+        node._diag_pub.publish = lambda arr: statuses.extend(arr.status)
+        node.published = 0
+        node._last_progress = time.monotonic() - STALL_AFTER - 1.0
+        node.diagnostic_values()
+        assert not node.faults and node.counters['stalled_waits'] == 0
+        node._check_lockstep_stall()
+        assert 'lockstep_stalled' in node.faults and node.counters['stalled_waits'] == 1
+        assert len(statuses) == 1 and statuses[0].level == bytes([2])
+        node._last_progress = time.monotonic()
+        node._check_lockstep_stall()
+        assert node.counters['stalled_waits'] == 1
+    finally:
+        node.destroy_node()

@@ -49,6 +49,8 @@ from ..core.safety import CLOSED_VALVES, SensorBounds, StampGate
 LATENCY_BUFFER = 1 << 16
 #: A valve_command matched to a sample older than this many samples means a loss.
 RESYNC_SAMPLES = 10
+#: Lockstep: no valve_command of the current sample for this long (s) -> lockstep_stalled.
+STALL_AFTER = 5.0
 
 
 class PlantSim(Node, NodeBase):
@@ -154,6 +156,8 @@ class PlantSim(Node, NodeBase):
                                                   clock=self._steady())
         self._last_progress = time.monotonic()
         self._run_started = None
+        if self.lockstep:
+            self.steady_timer(1.0, self._check_lockstep_stall)
 
     def finish(self, code=0):
         """Log the real-time factor of the run, then stop."""
@@ -428,22 +432,27 @@ class PlantSim(Node, NodeBase):
         self._publish_sensors(self.k, self.get_clock().now().nanoseconds)
 
     # --- diagnostics -----------------------------------------------------------
+    def _check_lockstep_stall(self):
+        """Raise lockstep_stalled while no valve_command of the current sample came for 5 s."""
+        waited = time.monotonic() - self._last_progress
+        if self.published < 0 or waited <= STALL_AFTER or self.stop_future.done():
+            return
+        self.counters.inc('stalled_waits')
+        self.get_logger().warning(
+            f'lockstep: no valve_command for sample {self.k} for {waited:.0f} s',
+            throttle_duration_sec=5.0)
+        # The reason names the wait so far; set_fault publishes only when the fault is
+        # new, the 1 Hz report carries the growing wait.
+        self.set_fault('lockstep_stalled',
+                       f'no valve_command for sample {self.k} for {waited:.0f} s')
+
     def diagnostic_values(self):
         """Counters plus the valve switches, lockstep wait state and latency figures."""
         self.counters['valve_switches'] = self.plant.valve_switches
         out = super().diagnostic_values()
         out['sim_time'] = f'{self.k * self.dt:.3f}'
         out['valves'] = ''.join(str(v) for v in self.applied)
-        if self.lockstep:
-            waited = time.monotonic() - self._last_progress
-            if self.published >= 0 and waited > 5.0 and not self.stop_future.done():
-                self.counters.inc('stalled_waits')
-                self.faults['lockstep_stalled'] = (
-                    f'no valve_command for sample {self.k} for {waited:.0f} s')
-                self.get_logger().warning(
-                    f'lockstep: no valve_command for sample {self.k} for {waited:.0f} s',
-                    throttle_duration_sec=5.0)
-        elif self._n_lat:
+        if not self.lockstep and self._n_lat:
             lat = self._lat[:min(self._n_lat, LATENCY_BUFFER)]
             p50, p99 = np.percentile(lat, [50, 99])
             out.update(latency_p50_us=f'{p50 * 1e6:.0f}', latency_p99_us=f'{p99 * 1e6:.0f}',
