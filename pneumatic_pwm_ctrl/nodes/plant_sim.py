@@ -311,12 +311,39 @@ class PlantSim(Node, NodeBase):
         self.pub_clock.publish(self.m_clock)
         self._publish_sensors(k, t_ns)
 
+    def _protocol_sample(self, what, stamp, low, high):
+        """
+        Return the sample index of a lockstep protocol stamp, or None (rejected).
+
+        A well-behaved graph only sends samples on the grid within [low, high]; a stray
+        publisher (``ros2 topic pub`` on /clock or lockstep_ready) would otherwise let
+        the owner step past a peer or a follower answer a sample early.
+        """
+        t_ns = stamp_to_ns(stamp)
+        dt_ns = self.clock.dt_ns
+        if t_ns % dt_ns:
+            self.reject(f'{what} stamp {t_ns} ns is off the {dt_ns} ns sample grid')
+            return None
+        k = t_ns // dt_ns
+        if not low <= k <= high:
+            self.reject(f'{what} sample {k} outside [{low}, {high}]')
+            return None
+        return k
+
     def _on_peer_ready(self, peer, msg):
-        self.peer_ready[peer] = self.clock.index(stamp_to_ns(msg.clock))
+        # A peer steps to k + 1 only after /clock k: never beyond published + 1, never back.
+        k = self._protocol_sample(f'{peer}/lockstep_ready', msg.clock,
+                                  self.peer_ready[peer], self.published + 1)
+        if k is None:
+            return
+        self.peer_ready[peer] = k
         self._try_clock()
 
     def _on_clock(self, msg):
-        kc = self.clock.index(stamp_to_ns(msg.clock))
+        # The owner publishes /clock k + 1 only after this follower reported k + 1.
+        kc = self._protocol_sample('/clock', msg.clock, 0, self.k + 1)
+        if kc is None:
+            return
         if kc == self.k and self.published < kc:
             self._publish_sensors(kc, self.clock.stamp_ns(kc))
         elif kc > self.k:
