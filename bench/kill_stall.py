@@ -16,8 +16,9 @@ Settings: the default (Fast DDS built-in transports: shared memory + UDPv4),
 FASTDDS_BUILTIN_TRANSPORTS=UDPv4 (no shared memory), and shared memory + UDPv4 with
 the shared-memory port health check timeout cut from 1000 ms to 20 ms
 (config/fastdds_shm_fast_health_check.xml through FASTRTPS_DEFAULT_PROFILES_FILE).
-The fault suite saw the whole graph freeze for 1.0-1.24 s after a SIGKILL (suspected: the shared-memory port
-health check, whose default timeout is 1 s).  Prints each run's gaps, then per
+The fault suite saw the whole graph freeze for 1.0-1.24 s after a SIGKILL
+(suspected: the shared-memory port health check, whose default timeout is 1 s).
+Prints each run's gaps, then per
 setting the kills followed by a gap over 100 ms, the median and the largest gap,
 against the baseline windows; the machine is shared, so compare the settings with
 each other and with the baseline, not the milliseconds with another machine.
