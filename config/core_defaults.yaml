@@ -50,6 +50,8 @@
       opening_delay: 0.0013
       # delay from a falling command to the valve closing; s [0, 0.1]. Source: Sec. V-A: Matrix GNK821213C3K, 0.2 ms
       closing_delay: 0.0002
+      # time the conductance takes from 0 to C (and back) after a delay; 0: it switches at once; s [0, 0.01]. Source: ASSUMPTION: 0 (MODEL.md s.2: the ramp is optional and the paper gives no spool travel time); identify
+      conductance_ramp: 0.0
       # dry (Coulomb) friction of the guide rail F_c; N [0, 10000]. Source: ASSUMPTION: Sec. V-B cites non-repeatable guide-rail dry friction, size not given; ~3 % of max force
       coulomb_friction: 1.0
       # breakaway (stiction) force F_s >= F_c; N [0, 10000]. Source: ASSUMPTION: as coulomb_friction

@@ -2,6 +2,7 @@
 
 import math
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
 from pneumatic_pwm_ctrl.core.model import ActuatorModel, mode_jerks
 from pneumatic_pwm_ctrl.core.modes import MODE_VALVES
@@ -168,3 +169,63 @@ def test_update_params_keeps_the_state_and_changes_the_physics():
     p.advance(0.1, 10.0)
     q.advance(0.1, 10.0)
     assert q.x[1] > p.x[1]
+
+
+def test_conductance_ramp_keeps_a_long_pulse_open_for_t_minus_the_delay_difference():
+    """A symmetric ramp r loses r/2 opening and gives r/2 back closing: T - 1.1 ms."""
+    ramped = plant(opening_delay=1.3e-3, closing_delay=0.2e-3, conductance_ramp=0.5e-3,
+                   integration_step=5e-5)
+    ramped.command(0.0, (1, 0, 0, 0))
+    ramped.advance(1.3e-3 + 0.25e-3)
+    assert 0.0 < ramped.valve_openings[0] < 1.0 and ramped.effective_valves[0] == 1
+    ramped.command(5.0e-3, (0, 0, 0, 0))
+    ramped.advance(0.01)
+    assert ramped.open_time[0] == pytest.approx(5.0e-3 - 1.1e-3, abs=1e-12)
+    assert ramped.valve_openings == (0.0, 0.0, 0.0, 0.0) and ramped.valve_switches == 2
+
+
+def test_a_pulse_shorter_than_the_ramp_opens_w_squared_over_r():
+    """Pulse w < ramp r: the opening peaks at w/r and falls back at the same rate."""
+    w, r = 0.4e-3, 1.0e-3
+    ramped = plant(conductance_ramp=r, integration_step=1e-5)
+    ramped.command(0.0, (1, 0, 0, 0))
+    ramped.command(w, (0, 0, 0, 0))
+    ramped.advance(0.01)
+    assert ramped.open_time[0] == pytest.approx(w * w / r, rel=2e-2)
+    # The air passed is that of a full opening for the same equivalent time (a short
+    # pulse barely moves the chamber pressure, so the flow is nearly constant).
+    square = plant(integration_step=1e-5)
+    square.command(0.0, (1, 0, 0, 0))
+    square.command(ramped.open_time[0], (0, 0, 0, 0))
+    square.advance(0.01)
+    assert ramped.x[4] == pytest.approx(square.x[4], rel=1e-2)
+    assert ramped.valve_switches == 2
+
+
+def test_a_vanishing_ramp_converges_to_the_switched_valve():
+    """Ramp 1 us against no ramp: the same state within 1e-3 after a 3 ms drive."""
+    results = []
+    for ramp in (0.0, 1e-6):
+        p = plant(conductance_ramp=ramp, integration_step=1e-6)
+        p.command(0.0, (1, 0, 0, 1))
+        p.command(3e-3, (0, 0, 0, 0))
+        p.advance(0.02)
+        results.append(p.x.copy())
+    assert np.allclose(results[0], results[1], rtol=1e-3, atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(1e-4, 4e-3), st.integers(0, len(MODE_VALVES) - 1)),
+                min_size=1, max_size=12),
+       st.floats(0.0, 2e-3))
+def test_ramped_valve_openings_stay_in_0_1_and_end_at_the_command(commands, ramp):
+    """Any command sequence, any ramp: openings in [0, 1], then exactly the last command."""
+    plant = PneumaticPlant(PlantParams(conductance_ramp=ramp, integration_step=1e-4))
+    t = 0.0
+    for gap, mode in commands:
+        plant.command(t, MODE_VALVES[mode])
+        t += gap
+        plant.advance(t)
+        assert all(0.0 <= u <= 1.0 for u in plant.valve_openings)
+    plant.advance(t + 0.01)     # beyond every delay and ramp
+    assert plant.valve_openings == tuple(float(v) for v in MODE_VALVES[commands[-1][1]])

@@ -144,6 +144,11 @@ class PlantParams(ParamSet):
     closing_delay: float = spec(0.2e-3, 's', 0.0, 0.1,
                                 'delay from a falling command to the valve closing',
                                 'Sec. V-A: Matrix GNK821213C3K, 0.2 ms')
+    conductance_ramp: float = spec(0.0, 's', 0.0, 0.01,
+                                   'time the conductance takes from 0 to C (and back) '
+                                   'after a delay; 0: it switches at once',
+                                   'ASSUMPTION: 0 (MODEL.md s.2: the ramp is optional and '
+                                   'the paper gives no spool travel time); identify')
     coulomb_friction: float = spec(1.0, 'N', 0.0, 1e4,
                                    'dry (Coulomb) friction of the guide rail F_c',
                                    'ASSUMPTION: Sec. V-B cites non-repeatable guide-rail '

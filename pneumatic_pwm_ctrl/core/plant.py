@@ -93,17 +93,17 @@ def friction_force(v, p):
 
 @njit(cache=True)
 def chamber_flows(pp, pn, u, p):
-    """Net mass flows (Q_P, Q_N) into the chambers for valve states u (kg/s)."""
+    """Net mass flows (Q_P, Q_N) into the chambers for valve openings u in [0, 1] (kg/s)."""
     qp = 0.0
     qn = 0.0
     if u[0] != 0.0:
-        qp += mass_flow(p[_PS], pp, p[_C1], p[_BCR], p[_RLAM], p[_T])
+        qp += u[0] * mass_flow(p[_PS], pp, p[_C1], p[_BCR], p[_RLAM], p[_T])
     if u[1] != 0.0:
-        qp -= mass_flow(pp, p[_PE], p[_C2], p[_BCR], p[_RLAM], p[_T])
+        qp -= u[1] * mass_flow(pp, p[_PE], p[_C2], p[_BCR], p[_RLAM], p[_T])
     if u[2] != 0.0:
-        qn += mass_flow(p[_PS], pn, p[_C3], p[_BCR], p[_RLAM], p[_T])
+        qn += u[2] * mass_flow(p[_PS], pn, p[_C3], p[_BCR], p[_RLAM], p[_T])
     if u[3] != 0.0:
-        qn -= mass_flow(pn, p[_PE], p[_C4], p[_BCR], p[_RLAM], p[_T])
+        qn -= u[3] * mass_flow(pn, p[_PE], p[_C4], p[_BCR], p[_RLAM], p[_T])
     return qp, qn
 
 
@@ -181,10 +181,11 @@ class PneumaticPlant:
                            p.initial_pressure_n, 0.0, 0.0])
         self._commanded = [0, 0, 0, 0]
         self._effective = np.zeros(4)
-        self._edges = []          # pending (t_effective, valve index, state), sorted
+        self._edges = []          # pending (t_effective, seq, valve index, opening), sorted
+        self._seq = 0             # edge order among equal times: the order they were made
         self._f_ext = 0.0
         self.valve_switches = 0   # effective (delayed) valve transitions so far
-        self.open_time = [0.0, 0.0, 0.0, 0.0]   # s each valve has been open (effective)
+        self.open_time = [0.0, 0.0, 0.0, 0.0]   # full-open-equivalent s each valve was open
         self._rng = np.random.default_rng(seed)
         self._noise = np.array([p.position_noise, p.pressure_noise, p.pressure_noise,
                                 p.force_noise])
@@ -199,8 +200,13 @@ class PneumaticPlant:
 
     @property
     def effective_valves(self):
-        """Valve states U1..U4 as the air sees them (after the delays)."""
-        return tuple(int(u) for u in self._effective)
+        """Valve states U1..U4 as the air sees them (after the delays; 1 while open at all)."""
+        return tuple(1 if u > 0.0 else 0 for u in self._effective)
+
+    @property
+    def valve_openings(self):
+        """Conductance fractions U1..U4 in [0, 1] (fractional during a conductance ramp)."""
+        return tuple(float(u) for u in self._effective)
 
     def command(self, t, valves):
         """
@@ -221,9 +227,32 @@ class PneumaticPlant:
             self._commanded[i] = state
             te = t + (p.opening_delay if state else p.closing_delay)
             # A later command whose effect lands earlier supersedes pending edges.
-            self._edges = [e for e in self._edges if not (e[1] == i and e[0] >= te)]
-            self._edges.append((te, i, state))
+            self._edges = [e for e in self._edges if not (e[2] == i and e[0] >= te)]
+            start = next((e[3] for e in reversed(self._edges) if e[2] == i),
+                         float(self._effective[i]))
+            self._edges.extend(self._ramp(te, i, start, float(state)))
         self._edges.sort()
+
+    def _ramp(self, te, i, start, end):
+        """
+        Return the edges taking valve i's opening from ``start`` to ``end`` from te on.
+
+        Without a conductance ramp one edge at te.  With ramp r (s for 0 -> 1) the
+        opening moves linearly over r |end - start| s, as a staircase of steps no
+        longer than the integration step, each at the ramp's mean over it (so the
+        staircase passes exactly the air of the linear ramp at a given pressure).
+        """
+        span = self.params.conductance_ramp * abs(end - start)
+        if span > 0.0:
+            n = max(1, math.ceil(span / self.params.integration_step - 1e-9))
+            w = span / n
+            steps = [(te + j * w, start + (end - start) * (j + 0.5) / n) for j in range(n)]
+        else:
+            steps = []
+        steps.append((te + span, end))
+        edges = [(t, self._seq + j, i, level) for j, (t, level) in enumerate(steps)]
+        self._seq += len(edges)
+        return edges
 
     def advance(self, t_end, f_ext=0.0):
         """Integrate from self.t to t_end with external force f_ext (N, along +y)."""
@@ -241,13 +270,15 @@ class PneumaticPlant:
                 eff = self._effective
                 for i in range(4):
                     if eff[i]:
-                        self.open_time[i] += span
+                        self.open_time[i] += span * eff[i]
             self.t = t_next
             while self._edges and self._edges[0][0] <= self.t:
-                _, i, state = self._edges.pop(0)
-                if self._effective[i] != state:
+                _, _, i, state = self._edges.pop(0)
+                was = self._effective[i]
+                if was != state:
                     self._effective[i] = state
-                    self.valve_switches += 1
+                    if (was > 0.0) != (state > 0.0):
+                        self.valve_switches += 1   # closed <-> open, not ramp steps
         self.t = t_end
 
     def external_force(self):
