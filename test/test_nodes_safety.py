@@ -349,19 +349,24 @@ def test_lockstep_plant_reports_a_stall_from_its_timer_not_from_its_report(ros):
 
 def test_lockstep_protocol_rejects_stray_clock_and_ready_samples(ros):
     """A stray lockstep_ready or /clock (off the grid, ahead, backwards) changes nothing."""
+    from pneumatic_pwm_ctrl.nodes.common import set_stamp
     from pneumatic_pwm_ctrl.nodes.plant_sim import PlantSim
     from rosgraph_msgs.msg import Clock
     owner = PlantSim(parameter_overrides=[_param('clock_mode', 'lockstep'),
                                           _param('clock_owner', True),
                                           _param('lockstep_peers', '/slave/plant_sim')])
     follower = PlantSim(parameter_overrides=[_param('clock_mode', 'lockstep')])
+
+    def clock(t_ns):
+        msg = Clock()
+        set_stamp(msg.clock, t_ns)
+        return msg
+
     try:
         peer = '/slave/plant_sim'
 
         def ready(node, t_ns):
-            msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = divmod(int(t_ns), 1_000_000_000)
-            node._on_peer_ready(peer, msg)
+            node._on_peer_ready(peer, clock(t_ns))
 
         owner.published = 10                      # /clock of sample 10 is out
         ready(owner, 11 * DT_NS)                  # the peer stepped to 11: fine
@@ -372,9 +377,7 @@ def test_lockstep_protocol_rejects_stray_clock_and_ready_samples(ros):
         assert sum(owner.rejections.values()) == 4, owner.rejections
         follower.k, follower.published = 5, 4
         for bad in (7 * DT_NS, 5 * DT_NS + 3, 10**15):
-            msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = divmod(int(bad), 1_000_000_000)
-            follower._on_clock(msg)
+            follower._on_clock(clock(bad))
         assert follower.pending_clock is None and follower.published == 4
         assert sum(follower.rejections.values()) == 3, follower.rejections
     finally:

@@ -228,31 +228,35 @@ class PneumaticPlant:
             te = t + (p.opening_delay if state else p.closing_delay)
             # A later command whose effect lands earlier supersedes pending edges.
             self._edges = [e for e in self._edges if not (e[2] == i and e[0] >= te)]
-            start = next((e[3] for e in reversed(self._edges) if e[2] == i),
-                         float(self._effective[i]))
-            self._edges.extend(self._ramp(te, i, start, float(state)))
+            self._edges.extend(self._ramp(te, i, float(state)))
         self._edges.sort()
 
-    def _ramp(self, te, i, start, end):
+    def _ramp(self, te, i, end):
         """
-        Return the edges taking valve i's opening from ``start`` to ``end`` from te on.
+        Return the edges taking valve i's opening to ``end`` from te on.
 
         Without a conductance ramp one edge at te.  With ramp r (s for 0 -> 1) the
-        opening moves linearly over r |end - start| s, as a staircase of steps no
+        opening moves linearly from where it stands at te (the last pending edge, else
+        the effective opening) over r |end - start| s, as a staircase of steps no
         longer than the integration step, each at the ramp's mean over it (so the
         staircase passes exactly the air of the linear ramp at a given pressure).
         """
-        span = self.params.conductance_ramp * abs(end - start)
+        seq = self._seq
+        ramp = self.params.conductance_ramp
+        if ramp <= 0.0:
+            self._seq += 1
+            return [(te, seq, i, end)]
+        start = next((e[3] for e in reversed(self._edges) if e[2] == i),
+                     float(self._effective[i]))
+        span = ramp * abs(end - start)
+        steps = []
         if span > 0.0:
             n = max(1, math.ceil(span / self.params.integration_step - 1e-9))
             w = span / n
             steps = [(te + j * w, start + (end - start) * (j + 0.5) / n) for j in range(n)]
-        else:
-            steps = []
         steps.append((te + span, end))
-        edges = [(t, self._seq + j, i, level) for j, (t, level) in enumerate(steps)]
-        self._seq += len(edges)
-        return edges
+        self._seq += len(steps)
+        return [(t, seq + j, i, level) for j, (t, level) in enumerate(steps)]
 
     def advance(self, t_end, f_ext=0.0):
         """Integrate from self.t to t_end with external force f_ext (N, along +y)."""

@@ -80,6 +80,22 @@ class StampGate:
         self.last = t_ns
 
 
+def protocol_sample(what, t_ns, dt_ns, low, high):
+    """
+    Return (k, '') for a lockstep protocol stamp on the grid with low <= k <= high.
+
+    Else (None, reason).  For /clock and lockstep_ready, whose window is set by the
+    protocol (a peer is never beyond the owner's published sample + 1, never goes
+    back), not by an answered sample as in :class:`StampGate`.
+    """
+    if t_ns % dt_ns:
+        return None, f'{what} stamp {t_ns} ns is off the {dt_ns} ns sample grid'
+    k = t_ns // dt_ns
+    if not low <= k <= high:
+        return None, f'{what} sample {k} outside [{low}, {high}]'
+    return k, ''
+
+
 class SensorBounds:
     """Plausibility ranges of sensor values (``safety.*`` and the model stroke l)."""
 

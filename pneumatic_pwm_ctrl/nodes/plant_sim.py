@@ -44,7 +44,7 @@ from .common import (check_valves, data_qos, NodeBase, run_node, SampleTime,
                      set_stamp, stamp_to_ns)
 from .params import NodeParams
 from ..core.plant import PneumaticPlant
-from ..core.safety import CLOSED_VALVES, SensorBounds, StampGate
+from ..core.safety import CLOSED_VALVES, protocol_sample, SensorBounds, StampGate
 
 LATENCY_BUFFER = 1 << 16
 #: A valve_command matched to a sample older than this many samples means a loss.
@@ -319,15 +319,9 @@ class PlantSim(Node, NodeBase):
         publisher (``ros2 topic pub`` on /clock or lockstep_ready) would otherwise let
         the owner step past a peer or a follower answer a sample early.
         """
-        t_ns = stamp_to_ns(stamp)
-        dt_ns = self.clock.dt_ns
-        if t_ns % dt_ns:
-            self.reject(f'{what} stamp {t_ns} ns is off the {dt_ns} ns sample grid')
-            return None
-        k = t_ns // dt_ns
-        if not low <= k <= high:
-            self.reject(f'{what} sample {k} outside [{low}, {high}]')
-            return None
+        k, reason = protocol_sample(what, stamp_to_ns(stamp), self.clock.dt_ns, low, high)
+        if reason:
+            self.reject(reason)
         return k
 
     def _on_peer_ready(self, peer, msg):
@@ -474,7 +468,7 @@ class PlantSim(Node, NodeBase):
                        f'no valve_command for sample {self.k} for {waited:.0f} s')
 
     def diagnostic_values(self):
-        """Counters plus the valve switches, lockstep wait state and latency figures."""
+        """Counters plus the valve switches, simulated time, applied valves and latency."""
         self.counters['valve_switches'] = self.plant.valve_switches
         out = super().diagnostic_values()
         out['sim_time'] = f'{self.k * self.dt:.3f}'
