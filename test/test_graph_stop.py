@@ -294,13 +294,13 @@ def test_recorder_puts_every_stamp_on_the_run_clock(tmp_path, monkeypatch):
     lead = int(MAX_LEAD * 1e9)
     try:
         node = BagRecorder()
-        js = node._make_callback('/actuator/joint_states', 'sensor_msgs/msg/JointState',
-                                 False, False)
-        clock = node._make_callback('/clock', 'rosgraph_msgs/msg/Clock', False, False)
-        events = node._make_callback('/parameter_events', 'rcl_interfaces/msg/ParameterEvent',
-                                     False, True)
-        diag = node._make_callback('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
-                                   False, True)
+        js, _ = node._make_callbacks('/actuator/joint_states', 'sensor_msgs/msg/JointState',
+                                     False, False)
+        clock, _ = node._make_callbacks('/clock', 'rosgraph_msgs/msg/Clock', False, False)
+        events, _ = node._make_callbacks('/parameter_events',
+                                         'rcl_interfaces/msg/ParameterEvent', False, True)
+        diag, _ = node._make_callbacks('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
+                                       False, True)
         events(_serialized(ParameterEvent, wall, node='/actuator/plant_sim'))  # -> 0
         events(_serialized(ParameterEvent, 0, node='/actuator/plant_sim'))     # kept
         clock(_serialized(Clock, 0))

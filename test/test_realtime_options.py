@@ -1,13 +1,14 @@
 """
 A node process's realtime options (nodes.common.process_setup, issue 11).
 
-``--cpus`` pins every thread of the process (rclpy's, Fast DDS's, the executor's),
-``--rt-priority`` puts the main thread (the executor and every callback) under
-SCHED_FIFO and leaves the others alone (all of them at one FIFO priority livelocked
-the pair: docs/realtime.md), ``--mlock`` locks the process's memory, ``--gc`` acts
-after set-up; each is reported in one log line, or refused with the reason when the
-OS does not allow it, and the process goes on.  Checked on a running pwm_scheduler
-through /proc.
+``--cpus`` pins every thread of the process (rclpy's, Fast DDS's, the executor's, the
+loop thread), ``--rt-priority`` puts the loop thread (the sample clock and every
+callback of the nodes, nodes/sample_path/loop_thread.py) under SCHED_FIFO and leaves
+the others alone (the executor's thread and the DDS threads: all of them at one FIFO
+priority livelocked the pair, docs/realtime.md), ``--mlock`` locks the process's
+memory, ``--gc`` acts after set-up; each is reported in one log line, or refused with
+the reason when the OS does not allow it, and the process goes on.  Checked on a
+running pwm_scheduler through /proc.
 """
 
 import os
@@ -27,10 +28,10 @@ def _threads(pid):
     return [int(t) for t in os.listdir(f'/proc/{pid}/task')]
 
 
-def _start(args):
+def _start(args, node='pwm_scheduler'):
     env = dict(graph_env(pick_domain_id()), PYTHONPATH=str(REPO))
     return subprocess.Popen(
-        [sys.executable, '-m', 'pneumatic_pwm_ctrl.nodes.pwm_scheduler', *args,
+        [sys.executable, '-m', f'pneumatic_pwm_ctrl.nodes.{node}', *args,
          '--ros-args', '-p', 'clock_mode:=realtime', '-r', '__ns:=/rt'],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env=env, cwd=str(REPO), start_new_session=True)
@@ -43,24 +44,56 @@ def _read_until(proc, needle):
     return lines
 
 
-def test_the_main_thread_runs_fifo_every_thread_pinned_or_the_refusal_is_named():
+def _comm(pid, tid):
+    with open(f'/proc/{pid}/task/{tid}/comm') as f:
+        return f.read().strip()
+
+
+def _check_pinned_locked(lines, tids):
+    if 'pinned to CPUs [0]' in lines:
+        assert all(os.sched_getaffinity(tid) == {0} for tid in tids)
+    else:
+        assert "cannot pin to CPUs '0'" in lines, lines
+    assert 'memory locked (mlockall)' in lines or 'cannot lock memory' in lines, lines
+
+
+def test_a_plant_runs_its_loop_thread_fifo_and_nothing_else():
+    """A process with a sample clock: FIFO on the loop thread alone, every thread pinned."""
+    proc = _start(['--rt-priority', str(PRIORITY), '--cpus', '0', '--mlock', '--gc', 'off'],
+                  'plant_sim')
+    try:
+        lines = ''.join(_read_until(proc, 'timer slack'))
+        tids = _threads(proc.pid)
+        loop = [t for t in tids if _comm(proc.pid, t) == 'sample_loop']
+        assert len(loop) == 1, [_comm(proc.pid, t) for t in tids]
+        assert f'(tid {loop[0]})' in lines, lines
+        if f'loop thread SCHED_FIFO priority {PRIORITY}' in lines:
+            assert os.sched_getscheduler(loop[0]) == os.SCHED_FIFO
+            assert os.sched_getparam(loop[0]).sched_priority == PRIORITY
+            assert all(os.sched_getscheduler(t) == os.SCHED_OTHER
+                       for t in tids if t != loop[0])
+        else:
+            assert f'cannot run the loop thread at SCHED_FIFO priority {PRIORITY}' in lines
+        _check_pinned_locked(lines, tids)
+    finally:
+        _, err = sigint_and_wait(proc)
+    assert proc.returncode == 0, (proc.returncode, err[-3000:])
+
+
+def test_without_a_sample_clock_the_executor_thread_runs_fifo():
+    """A scheduler on its own has no loop thread: its main (executor) thread gets FIFO."""
     proc = _start(['--rt-priority', str(PRIORITY), '--cpus', '0', '--mlock', '--gc', 'off'])
     try:
-        lines = ''.join(_read_until(proc, 'garbage collector: off'))
+        lines = ''.join(_read_until(proc, 'SCHED_FIFO priority'))
         tids = _threads(proc.pid)
         assert len(tids) > 1, tids          # rclpy and Fast DDS threads
-        if f'SCHED_FIFO priority {PRIORITY}' in lines:
+        assert 'sample_loop' not in [_comm(proc.pid, t) for t in tids]
+        if 'cannot use SCHED_FIFO' not in lines:
             assert os.sched_getscheduler(proc.pid) == os.SCHED_FIFO
             assert os.sched_getparam(proc.pid).sched_priority == PRIORITY
             assert all(os.sched_getscheduler(t) == os.SCHED_OTHER
                        for t in tids if t != proc.pid)
-        else:
-            assert f'cannot use SCHED_FIFO priority {PRIORITY}' in lines, lines
-        if 'pinned to CPUs [0]' in lines:
-            assert all(os.sched_getaffinity(tid) == {0} for tid in tids)
-        else:
-            assert "cannot pin to CPUs '0'" in lines, lines
-        assert 'memory locked (mlockall)' in lines or 'cannot lock memory' in lines, lines
+        _check_pinned_locked(lines, tids)
     finally:
         _, err = sigint_and_wait(proc)
     assert proc.returncode == 0, (proc.returncode, err[-3000:])

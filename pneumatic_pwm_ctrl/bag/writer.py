@@ -29,6 +29,7 @@ from io import StringIO
 import json
 import os
 from pathlib import Path
+import struct
 import threading
 import time
 from typing import Any
@@ -48,6 +49,10 @@ PARAMETERS_KEY = 'pneumatic_pwm_ctrl/parameters'
 WRITER_KEY = 'pneumatic_pwm_ctrl/writer'
 #: Name of the ROS parameter file written into the bag directory.
 PARAMETERS_FILE = 'parameters.yaml'
+
+#: An MCAP Message record's head: opcode, record length, channel id, sequence, log
+#: time, publish time (the data follows).
+_MESSAGE_RECORD = struct.Struct('<BQHIQQ')
 
 #: RMW_DURATION_INFINITE as rosbag2 Jazzy writes it into metadata.yaml.
 INFINITE = QosTime(sec=9223372036, nsec=854775807)
@@ -246,6 +251,73 @@ class BagWriter:
         if conn.msgtype != msgtype:
             raise BagError(f'topic {topic} has type {conn.msgtype}, not {msgtype}')
         self._write(conn, t_ns, bytes(cdr_bytes))
+
+    def connection(self, topic: str, msgtype: str) -> Any:
+        """Return the connection of a topic (registered on first use), for write_batch."""
+        conn = self._connections.get(topic) or self.add_topic(topic, msgtype)
+        if conn.msgtype != msgtype:
+            raise BagError(f'topic {topic} has type {conn.msgtype}, not {msgtype}')
+        return conn
+
+    def write_batch(self, items: list[tuple[Any, int, bytes]]) -> None:
+        """
+        Write many (connection, t_ns, CDR bytes) at once: what write_raw does, faster.
+
+        rosbags' McapWriter.write builds every record through BytesIO and per-field
+        writes (about 10 us a message); this appends the same Message records (opcode
+        0x05: channel id, sequence 0, log time = publish time = t_ns, data) to its
+        pending chunk with one struct.pack each and updates the same index, counts and
+        time bounds, so the file and metadata.yaml are those write_raw gives
+        (test/test_bag.py compares them byte for byte).  The chunk closes past 1 MiB as
+        rosbags' does, and the flush period applies after the batch.
+        """
+        if not items:
+            return
+        with self._lock:
+            storage = self._storage()
+            writer = self._writer
+            if not hasattr(storage, 'chunk') or not hasattr(storage, 'channel_stats'):
+                for conn, t_ns, data in items:
+                    self._write(conn, t_ns, data)
+                return
+            pack = _MESSAGE_RECORD.pack
+            counts = writer.counts
+            stats = storage.channel_stats
+            chunk = storage.chunk
+            bio = chunk.bio
+            index = chunk.msgs
+            lo, hi = writer.min_timestamp, writer.max_timestamp
+            c_lo, c_hi = chunk.message_start_time, chunk.message_end_time
+            for conn, t_ns, data in items:
+                if not 0 <= t_ns < 2**63:
+                    raise BagError(f'timestamp {t_ns} ns is outside [0, 2**63)')
+                cid = conn.id
+                index[cid].append((t_ns, bio.tell()))
+                bio.write(pack(0x05, 22 + len(data), cid, 0, t_ns, t_ns))
+                bio.write(data)
+                stats[cid] += 1
+                counts[cid] += 1
+                if t_ns < lo:
+                    lo = t_ns
+                if t_ns > hi:
+                    hi = t_ns
+                if t_ns < c_lo:
+                    c_lo = t_ns
+                if t_ns > c_hi:
+                    c_hi = t_ns
+                if bio.tell() > 2**20:
+                    chunk.message_start_time, chunk.message_end_time = c_lo, c_hi
+                    storage.close_chunk()
+                    chunk = storage.chunk
+                    bio, index = chunk.bio, chunk.msgs
+                    c_lo, c_hi = chunk.message_start_time, chunk.message_end_time
+            chunk.message_start_time, chunk.message_end_time = c_lo, c_hi
+            writer.min_timestamp, writer.max_timestamp = lo, hi
+            storage.message_start_time = min(storage.message_start_time, lo)
+            storage.message_end_time = max(storage.message_end_time, hi)
+            period = self.flush_period_s
+            if period is not None and time.monotonic() - self._last_flush >= period:
+                self.flush()
 
     def _write(self, conn: Any, t_ns: int, data: bytes | memoryview) -> None:
         """Write one serialised message and flush when the period has passed."""

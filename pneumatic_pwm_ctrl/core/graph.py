@@ -35,6 +35,12 @@ COMMON = [
           "use_sim_time) or 'realtime' (wall clock, never waits)", True, None, CLOCK_MODES),
     Param('scenario', '', 'named scenario (E1..E7) or scenario YAML whose values become '
           "this node's parameter defaults; '' = the core defaults", True),
+    Param('outside_inputs', 'refuse', 'an input topic a node of the same process '
+          "publishes (the message is handed over, no DDS): 'refuse' = only that node "
+          'drives it, messages from other processes are set aside and counted '
+          "(/diagnostics 'outside: TOPIC'); 'accept' = ROS's usual rule, any "
+          "publisher's valid message is taken too (nodes/sample_path/bus.py)", True, None,
+          ('refuse', 'accept')),
 ]
 
 JS = 'sensor_msgs/msg/JointState'
@@ -109,6 +115,8 @@ NODES = {
                   'lockstep, clock owner with lockstep_peers'),
             Topic('<recorder>/ready', 'std_msgs/msg/String', 'sub', 'once',
                   'wait_for_recorder'),
+            Topic('<recorder>/progress', CLOCK, 'sub', 'every 50 samples',
+                  'lockstep, wait_for_recorder in another process'),
             ESTOP_TOPIC, TRANSITION_TOPIC,
             DIAG_TOPIC,
         ],
@@ -259,6 +267,7 @@ NODES = {
             Topic('/diagnostics', DIAG, 'sub', '1 Hz per node'),
             Topic('/parameter_events', PEV, 'sub', 'on change'),
             Topic('~/ready', 'std_msgs/msg/String', 'pub', 'once', 'wait_for_nodes'),
+            Topic('~/progress', CLOCK, 'pub', 'every 50 samples', 'lockstep'),
         ],
     },
     'rig_clock': {
@@ -286,6 +295,8 @@ NODES = {
         ],
         'topics': [
             Topic('/clock', CLOCK, 'pub', SAMPLE, 'lockstep (fake_rig)'),
+            Topic('<recorder>/progress', CLOCK, 'sub', 'every 50 samples',
+                  'lockstep, wait_for_recorder in another process'),
             DIAG_TOPIC,
         ],
     },

@@ -11,7 +11,28 @@ t_{k+1} only when it has stepped and every peer reported t_{k+1}.
 :class:`LockstepPlant` is one plant's side of it: events in (``on_valves``,
 ``on_force``, ``on_clock``, ``on_peer_ready``, ``start``), actions out through a
 *port* the node implements: ``step(k, valves, f_ext)``, ``publish_sensors(k)``,
-``publish_clock(k)``, ``publish_ready(k)``, ``finish()``.  The windows a
+``publish_clock(k)``, ``publish_ready(k)``, ``finish()``, and optionally
+``should_yield()`` / ``defer(fn)``.
+
+An event may come while the plant publishes: in one process the whole chain of a
+sample runs inside ``publish_sensors`` (a hand-over is a call), so the valve command
+of sample k reaches ``on_valves`` before ``publish_sensors(k)`` returns, and the plant
+steps then.  The next sample is never published from inside a publish (the stack
+would grow by a sample each sample): a publish asked for while one runs is taken by
+the running one's loop when it returns.  That loop runs sample after sample while
+every input is in the process; when the port's ``should_yield()`` says so, it hands
+the rest to ``port.defer(fn)`` (the loop thread runs it after what else waits), so a
+process that runs a whole lockstep run by itself still answers between samples.
+
+*Observers* (the bag recorder in another process) are not in the chain, and in one
+process the chain runs far faster than DDS carries it to them: an observer reports
+the sample it has taken (``on_observed``), the owner publishes /clock t_k only while
+no observer is more than ``window`` samples behind, and every plant finishes only
+once each observer has taken its last sample, so nothing of a lockstep run falls out
+of a DDS history (KEEP_LAST 1000) or is lost with an ending process.
+``drop_observer`` stops waiting for one (a recorder that went away).
+
+The windows a
 protocol stamp must fall in (a stray ``ros2 topic pub`` on /clock or lockstep_ready
 must not let the owner step past a peer) come from :meth:`peer_window` and
 :meth:`clock_window`; core.safety.protocol_sample checks them.
@@ -29,7 +50,8 @@ class LockstepPlant:
     ``n_total``: stop after this many samples (None: run until stopped).
     """
 
-    def __init__(self, port, owner=False, peers=(), wait_force=False, n_total=None):
+    def __init__(self, port, owner=False, peers=(), wait_force=False, n_total=None,
+                 observers=(), window=400):
         self.port = port
         self.owner = owner
         self.peers = tuple(peers) if owner else ()
@@ -43,6 +65,13 @@ class LockstepPlant:
         self.peer_ready = {p: 0 for p in self.peers}
         self.pending_clock = None   # follower: /clock that came before it had stepped
         self.done = False
+        self._publishing = False    # inside _publish's loop
+        self._next = None           # a sample asked for while publishing
+        self._deferred = None       # a sample handed to port.defer, not yet published
+        self._should_yield = getattr(port, 'should_yield', None)
+        self.observed = {o: -1 for o in observers}   # observer -> the last sample it took
+        self.window = window
+        self._finishing = False     # the run's samples are done; waiting for observers
 
     # --- windows for the protocol stamps --------------------------------------------
     def peer_window(self, peer):
@@ -77,11 +106,39 @@ class LockstepPlant:
         self.peer_ready[peer] = k
         self._try_clock()
 
+    def on_observed(self, name, k):
+        """Take an observer's report: it took every message up to sample k."""
+        if name in self.observed and k > self.observed[name]:
+            self.observed[name] = k
+            self._resume()
+
+    def drop_observer(self, name):
+        """Stop waiting for an observer; return True if it was waited for."""
+        if self.observed.pop(name, None) is None:
+            return False
+        self._resume()
+        return True
+
+    def waiting_for(self):
+        """Return the observers the protocol waits for now ([] when it does not)."""
+        if self._finishing:
+            last = self.n_total - 1
+            return [o for o, k in self.observed.items() if k < last]
+        if self.owner and self.k > self.published:
+            return [o for o, k in self.observed.items() if self.k - k > self.window]
+        return []
+
+    def _resume(self):
+        if self._finishing:
+            if not self.waiting_for():
+                self._finish()
+        elif self.owner:
+            self._try_clock()
+
     def on_clock(self, k):
         """Follower: /clock t_k arrived."""
         if k == self.k and self.published < k:
-            self.port.publish_sensors(k)
-            self.published = k
+            self._publish(k)
         elif k > self.k:
             self.pending_clock = k
 
@@ -105,10 +162,9 @@ class LockstepPlant:
             else:
                 self.port.publish_ready(self.k)
                 if self.n_total is not None and self.k >= self.n_total:
-                    self._finish()
+                    self._end()
                 elif self.pending_clock == self.k:
-                    self.port.publish_sensors(self.k)
-                    self.published = self.k
+                    self._publish(self.k)
 
     def _try_clock(self):
         """Owner: advance /clock once it and every peer stepped to sample k."""
@@ -118,15 +174,58 @@ class LockstepPlant:
             if self.peer_ready[peer] < self.k:
                 return
         if self.n_total is not None and self.k >= self.n_total:
-            self._finish()
+            self._end()
             return
+        if any(self.k - k > self.window for k in self.observed.values()):
+            return                  # an observer is a window behind: on_observed resumes
         self._publish(self.k)
 
     def _publish(self, k):
-        self.port.publish_clock(k)
-        self.port.publish_sensors(k)
-        self.published = k
+        """
+        Publish sample k (the owner /clock first, then the sensors); see the module doc.
+
+        ``published`` is k before the sensors go out: a command that comes back during
+        the publish (a hand-over in one process) steps the plant at once.
+        """
+        if self._publishing:
+            self._next = k
+            return
+        if self._deferred is not None:
+            return                  # the handed-over continuation publishes it
+        self._publishing = True
+        try:
+            while True:
+                self.published = k
+                self._next = None
+                if self.owner:
+                    self.port.publish_clock(k)
+                self.port.publish_sensors(k)
+                self._try_step()
+                k = self._next
+                if k is None or self.done:
+                    return
+                if self._should_yield is not None and self._should_yield():
+                    self._deferred = k
+                    self.port.defer(self._continue)
+                    return
+        finally:
+            self._publishing = False
+
+    def _continue(self):
+        """Publish the sample a yield handed over (one continuation at a time)."""
+        k, self._deferred = self._deferred, None
+        if k is not None and not self.done and self.published < k:
+            self._publish(k)
+
+    def _end(self):
+        """End the run: finish once every observer took the last sample."""
+        self._finishing = True
+        if not self.waiting_for():
+            self._finish()
 
     def _finish(self):
+        if self.done:
+            return
+        self._finishing = False
         self.done = True
         self.port.finish()

@@ -74,6 +74,11 @@ def build_parser():
                         help='SCHED_FIFO priority of the loop processes (1-99)')
     common.add_argument('--cpus', metavar='LIST', help='CPU affinity of the loop processes')
     common.add_argument('--mlock', action='store_true', help="lock the loop processes' memory")
+    common.add_argument('--cpu-dma-latency', default='auto', metavar='US|off',
+                        help='hold /dev/cpu_dma_latency at US microseconds while the loop '
+                             'processes run (keeps the CPUs out of deep idle states, as '
+                             "cyclictest does); 'auto' (default): 0 with --clock realtime, "
+                             'off in lockstep')
     common.add_argument('--gc', choices=('default', 'freeze', 'off'), default='freeze',
                         help="the loop processes' garbage collector after set-up: freeze "
                              '(gc.freeze, the default), off, or default (left alone)')
@@ -148,12 +153,21 @@ def _process_options(args):
         out.append('--mlock')
     if args.gc != 'freeze':
         out += ['--gc', args.gc]
+    dma = args.cpu_dma_latency
+    if dma == 'auto':
+        dma = '0' if args.clock == 'realtime' else 'off'
+    if dma != 'off':
+        out += ['--cpu-dma-latency', dma]
     return out
 
 
 def _check(args):
     from ..core.params import ParameterError
     from ..core.scenarios import load_scenario, read_param_yaml
+    if args.cpu_dma_latency not in ('auto', 'off') and not (
+            args.cpu_dma_latency.isdigit() and int(args.cpu_dma_latency) <= 10 ** 6):
+        raise ParameterError(f'--cpu-dma-latency must be auto, off or 0..1000000 us, got '
+                             f'{args.cpu_dma_latency!r}')
     if args.duration is not None and not (args.duration >= 0 and math.isfinite(args.duration)):
         raise ParameterError(f'--duration must be >= 0 s, got {args.duration}')
     sc = load_scenario(args.scenario)

@@ -36,19 +36,37 @@ READY_GIVE_UP s it reports ready anyway, naming what is unmatched.
 The parameters of every other node in the graph are fetched asynchronously with
 the parameter services (list_parameters, get_parameters) as nodes appear, kept up
 to date from /parameter_events, and stored with the bag (custom_data and
-parameters.yaml) when it closes.  Nothing here waits on the run.
+parameters.yaml) when it closes; those of the nodes in the recorder's own process
+are read from them directly.  Nothing here waits on the run.
+
+Two feeds, one writer (nodes/sample_path): in a process that also hosts the loop
+(composition ``all``) the nodes' messages reach the recorder by hand-over, as
+message objects: it takes a snapshot of each (sample_path/codecs.py) on the loop
+thread; from other processes they come over DDS as raw CDR bytes.  Either way the
+entry goes into one bounded queue (``MAX_QUEUED``; past it an entry is dropped and
+counted in ``queue_dropped``, the sample is never made to wait) that a writer thread
+turns into CDR bytes and writes in batches (bag.BagWriter.write_batch), flushing the
+bag every FLUSH_PERIOD s: a SIGKILL of the process loses at most that much of the
+record, and the bag reads back (bag/reader.py: ``truncated``).  A message that
+another process publishes on a topic the recorder's own process feeds itself is not
+the graph's (``outside_inputs: refuse``, sample_path/bus.py): it is recorded on the
+hidden topic ``/_outside<topic>`` and counted in custom_data[SET_ASIDE_KEY], so the
+report never mixes it into the run (analysis/summary.py names it).
 """
 
+from collections import deque
 import importlib
 import json
 import struct
 import sys
+import threading
 import time
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime
+from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp
 from .params import NodeParams
+from .sample_path import bus as sample_bus
 from ..bag.writer import BagError, BagWriter
 from ..core import graph as graph_spec
 
@@ -56,6 +74,22 @@ _STAMP = struct.Struct('<iI')
 META_TOPICS = ('/diagnostics', '/parameter_events')
 #: custom_data key of the per-topic counts of the messages received ({topic: n}, JSON).
 COUNTS_KEY = 'pneumatic_pwm_ctrl/recorder_counts'
+#: custom_data key of what was set aside ({topic: {'messages': n, 'publishers': [...]}}).
+SET_ASIDE_KEY = 'pneumatic_pwm_ctrl/set_aside'
+#: The prefix of the hidden topics that hold what outsiders sent to in-process edges.
+OUTSIDE_PREFIX = '/_outside'
+#: The writer thread flushes the bag this often (s): what a SIGKILL can lose at most.
+FLUSH_PERIOD = 0.2
+#: Entries the writer's queue holds at most (about 20 s of the pair at 500 Hz).
+MAX_QUEUED = 200000
+#: Lockstep in one process: past HIGH_WATER queued entries the loop waits for the writer
+#: until LOW_WATER (simulated time waits; in realtime an entry past MAX_QUEUED is dropped).
+HIGH_WATER = 50000
+LOW_WATER = 10000
+#: Lockstep: the bag closes this long (s) after the clock owner left and data stopped.
+LOCKSTEP_QUIET = 0.3
+#: Lockstep: the recorder reports its progress at least every this many samples.
+PROGRESS_EVERY = 50
 NS_PER_S = 1_000_000_000
 #: Ready once everything is matched for this long (s): endpoints are discovered one
 #: by one, a node's list can be momentarily incomplete.
@@ -103,7 +137,7 @@ def message_class(msgtype):
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
-class BagRecorder(Node, NodeBase):
+class BagRecorder(NodeBase, Node):
     """The bag_recorder node."""
 
     #: A process hosting the recorder ends when the recording ends (common.spin_nodes).
@@ -121,8 +155,13 @@ class BagRecorder(Node, NodeBase):
         mode = self.p['clock_mode']
         self.lockstep = mode == 'lockstep'
         self.clock = SampleTime(self.p.groups['sampling'].period, self.lockstep)
-        self.bag = BagWriter(path, {})
+        self.bag = BagWriter(path, {}, flush_period_s=FLUSH_PERIOD)
         self.bag.open()
+        self.queue = deque()
+        self._writer_stop = threading.Event()
+        self._writer = threading.Thread(target=self._write_loop, name='bag_writer',
+                                        daemon=True)
+        self.set_aside = {}
         self.namespaces = ['/' + ns.strip().strip('/') for ns in
                            self.p['namespaces'].split(',') if ns.strip()]
         qos = data_qos(mode)
@@ -134,17 +173,21 @@ class BagRecorder(Node, NodeBase):
         topics['/diagnostics'] = (graph_spec.DIAG, False)
         topics['/parameter_events'] = (graph_spec.PEV, False)
         self.counts = {}
+        self.latest = {}            # lockstep sample topic -> the latest stamp recorded (ns)
         self.subs = {}
         self._run_clock = [0]     # lockstep: the latest /clock time received (ns)
         meta_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         for topic, (msgtype, unstamped) in topics.items():
             self.counts[topic] = 0
-            self.subs[topic] = self.create_subscription(
-                message_class(msgtype), topic,
-                self._make_callback(topic, msgtype, unstamped, topic in META_TOPICS),
-                meta_qos if topic in META_TOPICS else qos, raw=True)
-        self.create_subscription(ParameterEvent, '/parameter_events', self._on_param_event,
-                                 meta_qos)
+            raw_cb, local_cb = self._make_callbacks(topic, msgtype, unstamped,
+                                                    topic in META_TOPICS)
+            meta = topic in META_TOPICS
+            self.subs[topic] = self.sample_subscription(
+                message_class(msgtype), topic, raw_cb, meta_qos if meta else qos,
+                shared=meta, raw=True, local_callback=local_cb,
+                on_outside=self._make_outside(topic, msgtype))
+        self.sample_subscription(ParameterEvent, '/parameter_events', self._on_param_event,
+                                 meta_qos, shared=True)
         self.params = {}
         self._asked = set()
         self._param_clients = {}
@@ -161,19 +204,38 @@ class BagRecorder(Node, NodeBase):
         if self.wait_nodes:
             from rclpy.qos import DurabilityPolicy
             from std_msgs.msg import String
-            self._ready_pub = self.create_publisher(
+            self._ready_pub = self.sample_publisher(
                 String, '~/ready', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                                              durability=DurabilityPolicy.TRANSIENT_LOCAL),
+                latched=True)
             self._ready_timer = self.create_timer(0.1, self._ready_check, clock=steady)
-        self.counters.update(messages=0, bad_stamps=0, restamped=0, write_errors=0)
+        self.counters.update(messages=0, bad_stamps=0, restamped=0, write_errors=0,
+                             queue_dropped=0, set_aside=0)
+        # Lockstep: report how far every sample topic has delivered (recorder_progress).
+        self._progress_pub = None
+        self._progress_sent = -1
+        if self.lockstep:
+            from rosgraph_msgs.msg import Clock
+            self._progress_pub = self.sample_publisher(
+                Clock, '~/progress', QoSProfile(depth=10,
+                                                reliability=ReliabilityPolicy.RELIABLE))
+            self._progress_msg = Clock()
+            self.create_timer(0.05, self._report_progress, clock=steady)
+        self._writer.start()
 
     @staticmethod
     def _steady():
         from rclpy.clock import Clock, ClockType
         return Clock(clock_type=ClockType.STEADY_TIME)
 
-    def _make_callback(self, topic, msgtype, unstamped, meta):
-        write = self.bag.write_raw
+    def _make_callbacks(self, topic, msgtype, unstamped, meta):
+        """
+        Return (raw DDS callback, hand-over callback) of one recorded topic.
+
+        Both stamp the message as the module docstring says and queue it for the
+        writer thread: raw bytes as they are, a handed-over message as a snapshot.
+        """
+        queue = self.queue
         counts = self.counts
         counters = self.counters
         lockstep = self.lockstep
@@ -182,40 +244,149 @@ class BagRecorder(Node, NodeBase):
         run_clock = self._run_clock
         is_clock = topic == '/clock'
         max_lead_ns = int(MAX_LEAD * NS_PER_S)
+        c = None
+        stamped_snapshot = False
+        latest = self.latest
+        track = lockstep and not meta
+        every = PROGRESS_EVERY * dt_ns
 
-        def callback(data):
-            n = counts[topic]
-            counts[topic] = n + 1
-            if lockstep:
-                if unstamped:
-                    t_ns = n * dt_ns
-                else:
-                    t_ns = header_stamp_ns(data)
-                    now = run_clock[0]
-                    if t_ns is None:
-                        counters['bad_stamps'] += 1
-                        self.get_logger().warning(
-                            f'{topic}: unusable header stamp, recorded at the run clock',
-                            throttle_duration_sec=1.0)
-                        t_ns = now
-                    elif is_clock and t_ns <= now + max_lead_ns:
-                        run_clock[0] = max(now, t_ns)
-                    elif t_ns > now + (0 if meta else max_lead_ns):
-                        counters['restamped'] += 1
-                        t_ns = now
-            else:
-                t_ns = clock.now().nanoseconds
-            try:
-                write(topic, msgtype, t_ns, data)
-            except BagError as exc:
-                counters['write_errors'] += 1
-                self.get_logger().error(f'{topic}: not recorded: {exc}',
-                                        throttle_duration_sec=1.0)
-            else:
-                counters['messages'] += 1
+        def stamp(n, t_ns):
+            if not lockstep:
+                return clock.now().nanoseconds
+            if unstamped:
+                return n * dt_ns
+            now = run_clock[0]
+            if t_ns is None:
+                counters['bad_stamps'] += 1
+                self.get_logger().warning(f'{topic}: unusable header stamp, recorded at the '
+                                          'run clock', throttle_duration_sec=1.0)
+                return now
+            if is_clock and t_ns <= now + max_lead_ns:
+                run_clock[0] = max(now, t_ns)
+            elif t_ns > now + (0 if meta else max_lead_ns):
+                counters['restamped'] += 1
+                return now
+            return t_ns
+
+        def put(entry):
+            if len(queue) >= MAX_QUEUED:
+                counters['queue_dropped'] += 1
+                return
+            queue.append(entry)
+            counters['messages'] += 1
             if not meta:
                 self._last_data = time.monotonic()
-        return callback
+
+        def raw(data):
+            n = counts[topic]
+            counts[topic] = n + 1
+            t_ns = None if (unstamped or not lockstep) else header_stamp_ns(data)
+            t_ns = stamp(n, t_ns)
+            put((topic, msgtype, t_ns, None, data))
+            if track:
+                latest[topic] = t_ns
+                if is_clock and t_ns % every == 0:
+                    self._report_progress()
+
+        def local(msg):
+            nonlocal c, stamped_snapshot
+            if c is None:
+                from .sample_path.codecs import codec, GenericCodec
+                c = codec(msgtype)
+                stamped_snapshot = not isinstance(c, GenericCodec)
+            snap = c.snapshot(msg)
+            n = counts[topic]
+            counts[topic] = n + 1
+            t_ns = None
+            if lockstep and not unstamped:
+                if stamped_snapshot:
+                    sec, nsec = snap[0], snap[1]
+                    t_ns = sec * NS_PER_S + nsec if sec >= 0 and nsec < NS_PER_S else None
+                else:
+                    t_ns = header_stamp_ns(snap)
+            t_ns = stamp(n, t_ns)
+            put((topic, msgtype, t_ns, c, snap))
+            if track:
+                latest[topic] = t_ns
+                if len(queue) > HIGH_WATER:
+                    self._let_the_writer_catch_up()
+        return raw, local
+
+    def _let_the_writer_catch_up(self):
+        """Lockstep in one process: hold the loop (simulated time) until the writer caught up."""
+        queue = self.queue
+        while len(queue) > LOW_WATER and self._writer.is_alive():
+            time.sleep(0.001)
+
+    def _report_progress(self):
+        """Publish the sample up to which every recorded sample topic delivered."""
+        if self._progress_pub is None or not self.latest:
+            return
+        t_ns = min(self.latest.values())
+        if t_ns <= self._progress_sent:
+            return
+        self._progress_sent = t_ns
+        set_stamp(self._progress_msg.clock, t_ns)
+        self._progress_pub.publish(self._progress_msg)
+
+    def _make_outside(self, topic, msgtype):
+        """Return the callback that records what an outsider sent on an in-process edge."""
+        hidden = OUTSIDE_PREFIX + topic
+
+        def outside(data):
+            self.counters['set_aside'] += 1
+            entry = self.set_aside.setdefault(topic, {'messages': 0, 'publishers': []})
+            entry['messages'] += 1
+            if entry['messages'] == 1 or entry['messages'] % 1000 == 0:
+                path = sample_bus.current()
+                mine = {n.get_fully_qualified_name() for n in path.nodes} if path else set()
+                names = {f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                         for i in self.get_publishers_info_by_topic(topic)} - mine
+                entry['publishers'] = sorted(set(entry['publishers']) | names)
+            t_ns = self._run_clock[0] if self.lockstep else self.get_clock().now().nanoseconds
+            if len(self.queue) < MAX_QUEUED:
+                self.queue.append((hidden, msgtype, t_ns, None, data))
+        return outside
+
+    # --- the writer thread --------------------------------------------------------
+    def _write_loop(self):
+        """Turn queued entries into CDR bytes and write them in batches."""
+        queue = self.queue
+        bag = self.bag
+        conns = {}
+        while True:
+            stopping = self._writer_stop.wait(0.02)
+            batch = []
+            while queue:
+                topic, msgtype, t_ns, c, data = queue.popleft()
+                conn = conns.get(topic)
+                try:
+                    if conn is None:
+                        conn = conns[topic] = bag.connection(topic, msgtype)
+                    batch.append((conn, t_ns, c.cdr(data) if c is not None else bytes(data)))
+                except (BagError, ValueError, TypeError) as exc:
+                    self.counters['write_errors'] += 1
+                    self._log_write_error(topic, exc)
+                if len(batch) >= 2000:
+                    self._write_batch(batch)
+                    batch = []
+            self._write_batch(batch)
+            if stopping:
+                return
+
+    def _write_batch(self, batch):
+        try:
+            self.bag.write_batch(batch)
+        except BagError as exc:
+            self.counters['write_errors'] += len(batch)
+            self._log_write_error('(batch)', exc)
+
+    def _log_write_error(self, topic, exc):
+        try:
+            self.get_logger().error(f'{topic}: not recorded: {exc}',
+                                    throttle_duration_sec=1.0)
+        except Exception:  # noqa: B902 - the context may be down at the end
+            print(f'bag_recorder: {topic}: not recorded: {exc}', file=sys.stderr)
 
     # --- ready handshake ---------------------------------------------------------
     def unmatched(self):
@@ -267,10 +438,13 @@ class BagRecorder(Node, NodeBase):
         """Ask every new node in the graph for its parameters (asynchronously)."""
         from rclpy.parameter_client import AsyncParameterClient
         me = self.get_fully_qualified_name()
+        path = sample_bus.current()
         for name, ns in self.get_node_names_and_namespaces():
             fqn = f"{ns.rstrip('/')}/{name}"
             if fqn == me or fqn in self._asked or name.startswith('_'):
                 continue
+            if path is not None and path.intra and path.hosts(fqn):
+                continue        # read directly at close (its services are not matched here)
             client = self._param_clients.get(fqn)
             if client is None:
                 client = self._param_clients[fqn] = AsyncParameterClient(self, fqn)
@@ -313,12 +487,22 @@ class BagRecorder(Node, NodeBase):
 
         In lockstep a stalled chain is not the end while the clock owner is still in
         the graph: a controller being respawned (--respawn) may take longer than
-        ``idle_exit`` to rejoin.
+        ``idle_exit`` to rejoin; once the owner has left (its /clock publisher is gone)
+        and LOCKSTEP_QUIET s passed without data, the run is over: a lockstep plant
+        ends only after the recorder took its last sample (recorder_progress.py).
         """
-        if self._last_data is not None and \
-                time.monotonic() - self._last_data > self.p['idle_exit']:
-            if self.lockstep and self.count_publishers('/clock') > 0:
+        if self._last_data is None:
+            return
+        quiet = time.monotonic() - self._last_data
+        if self.lockstep:
+            if self.count_publishers('/clock') > 0:
                 return
+            if quiet > min(LOCKSTEP_QUIET, self.p['idle_exit']):
+                self.get_logger().info('the clock owner has left and every sample is in: '
+                                       'closing the bag')
+                self.finish()
+            return
+        if quiet > self.p['idle_exit']:
             self.get_logger().info(f'no data for {self.p["idle_exit"]} s: closing the bag')
             self.finish()
 
@@ -340,25 +524,65 @@ class BagRecorder(Node, NodeBase):
         """Return {topic: n} of every topic that delivered at least one message."""
         return {t: n for t, n in sorted(self.counts.items()) if n}
 
+    def sources_finished(self):
+        """
+        Every node with an end of its own in this process finished (common._end_rule).
+
+        When every node of the run lives in this process (composition ``all``),
+        nothing more can come: close the bag now instead of after ``idle_exit``.
+        """
+        path = sample_bus.current()
+        if path is not None and self.wait_nodes and all(path.hosts(n) for n in self.wait_nodes):
+            self.get_logger().info('every node of the run is in this process and the run '
+                                   'ended: closing the bag')
+            self.finish()
+
+    def node_leaving(self, node):
+        """Keep the parameters of a node of this process that is retired before the end."""
+        fqn = node.get_fully_qualified_name()
+        if fqn not in self.params:
+            self.params[fqn] = {n: p.value for n, p in node._parameters.items()}
+
+    def _local_parameters(self):
+        """Return {fqn: {name: value}} of the other nodes in this process."""
+        path = sample_bus.current()
+        out = {}
+        if path is None or not path.intra:
+            return out
+        for node in path.nodes:
+            fqn = node.get_fully_qualified_name()
+            if node is self or fqn in self.params:
+                continue
+            try:
+                out[fqn] = {n: p.value for n, p in node._parameters.items()}
+            except Exception:  # noqa: B902 - a node already destroyed
+                continue
+        return out
+
     def close(self):
-        """Store the parameters and counts, close the bag (a complete, indexed bag)."""
+        """Write what is queued, store the parameters and counts, close the bag."""
         if self.bag.closed:
             return
+        self._writer_stop.set()
+        self._writer.join(30.0)
         counts = self.received_counts()
         mine = dict(self.p.values)
-        params = dict(self.params)
+        params = dict(self._local_parameters())
+        params.update(self.params)
         params[self.get_fully_qualified_name()] = mine
         try:
             try:
                 self.bag.set_parameters(params)
             finally:
                 self.bag.set_custom_data(COUNTS_KEY, json.dumps(counts))
+                if self.set_aside:
+                    self.bag.set_custom_data(SET_ASIDE_KEY, json.dumps(self.set_aside))
         finally:
             self.bag.close()
         total = sum(counts.values())
         text = f'bag closed: {total} messages on {len(counts)} topics'
-        extra = {k: self.counters[k] for k in ('bad_stamps', 'restamped', 'write_errors')
-                 if self.counters[k]}
+        keys = ('bad_stamps', 'restamped', 'write_errors', 'queue_dropped', 'set_aside')
+        extra = {k: self.counters[k] for k in keys if self.counters[k]}
         if extra:
             text += ' (' + ', '.join(f'{k} {v}' for k, v in extra.items()) + ')'
         if self.context.ok():

@@ -13,6 +13,7 @@ import re
 import sys
 import time
 
+from .sample_path import bus as sample_bus
 from ..core.validation import check_duty, check_valves, finite  # noqa: F401 (re-export)
 
 NS_PER_S = 1_000_000_000
@@ -101,9 +102,22 @@ def rejection_cause(reason):
     return _NUMBER.sub('#', reason)
 
 
+#: Event callbacks of a subscription that run node code (the command guard's re-check).
+_EVENT_NAMES = ('deadline', 'incompatible_qos', 'liveliness', 'message_lost',
+                'incompatible_type', 'matched')
+
+
 class NodeBase:
     """
     Mixin for the package's nodes (call ``setup_common`` from __init__).
+
+    It comes before rclpy's Node in a node class's bases: when the process hosts its
+    nodes on a sample path (nodes/sample_path, every process spin_nodes starts),
+    every subscription, timer and service callback a node creates runs on the
+    process's loop thread (``create_*`` wrap them), and ``sample_publisher`` /
+    ``sample_subscription`` / ``sample_timer`` give the hand-over endpoints and the
+    loop thread's sample clock; without one (a node built in a test) they are
+    rclpy's own.
 
     Gives ``self.counters``; ``reject(reason)``: counted in total and per cause (the
     reason without its numbers), logged the first time a cause appears and then at
@@ -112,6 +126,92 @@ class NodeBase:
     /diagnostics publisher every DIAG_PERIOD s on the steady clock.  Level: ERROR while a fault is
     active, WARN if messages were rejected since the previous report, else OK.
     """
+
+    # --- the sample path: callbacks on the loop thread, hand-over endpoints ----------
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """Create an rclpy subscription whose callbacks run on the loop thread."""
+        path = sample_bus.current()
+        if path is not None:
+            callback = path.loop.wrap(callback, 1)
+            events = kwargs.get('event_callbacks')
+            if events is not None:
+                for name in _EVENT_NAMES:
+                    fn = getattr(events, name, None)
+                    if fn is not None:
+                        setattr(events, name, path.loop.wrap(fn, 1))
+        return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+
+    def create_timer(self, timer_period_sec, callback, *args, **kwargs):
+        """Create an rclpy timer whose callback runs on the loop thread."""
+        path = sample_bus.current()
+        if path is not None:
+            callback = path.loop.wrap(callback, 0)
+        return super().create_timer(timer_period_sec, callback, *args, **kwargs)
+
+    def create_service(self, srv_type, srv_name, callback, **kwargs):
+        """Create an rclpy service whose callback runs on the loop thread."""
+        path = sample_bus.current()
+        if path is not None:
+            callback = path.loop.wrap(callback, 2)
+        return super().create_service(srv_type, srv_name, callback, **kwargs)
+
+    def sample_publisher(self, msg_type, topic, qos, latched=False):
+        """Return a publisher whose local subscribers get the message by hand-over."""
+        path = sample_bus.current()
+        if path is None:
+            return self.create_publisher(msg_type, topic, qos)
+        return path.publisher(self, msg_type, topic, qos, latched)
+
+    def sample_subscription(self, msg_type, topic, callback, qos, shared=False, **kwargs):
+        """
+        Return a subscription fed by hand-over from this process, by DDS from others.
+
+        What other processes publish on a topic this process feeds itself is set aside
+        or taken by the node parameter ``outside_inputs`` (nodes/sample_path/bus.py);
+        on a ``shared`` topic (many publishers by design: /diagnostics,
+        /parameter_events) everyone's message is taken.
+        """
+        path = sample_bus.current()
+        if path is None:
+            kwargs.pop('local_callback', None)
+            kwargs.pop('on_outside', None)
+            return self.create_subscription(msg_type, topic, callback, qos, **kwargs)
+        outside = 'accept' if shared else 'refuse'
+        if not shared and getattr(self, 'p', None) is not None and \
+                'outside_inputs' in self.p.values:
+            outside = self.p['outside_inputs']
+        return path.subscription(self, msg_type, topic, callback, qos, outside, **kwargs)
+
+    def sample_timer(self, period, tick):
+        """
+        Call ``tick()`` every ``period`` s: at the loop thread's sample deadlines.
+
+        Without a sample path, an rclpy timer on the steady clock (the executor's
+        thread).  Return a handle for :meth:`cancel_sample_timer`.
+        """
+        path = sample_bus.current()
+        if path is None:
+            return self.steady_timer(period, tick)
+        path.loop.add_tick(period, tick)
+        return tick
+
+    def cancel_sample_timer(self, handle):
+        """Stop a sample_timer."""
+        if hasattr(handle, 'cancel'):
+            handle.cancel()
+        else:
+            sample_bus.current().loop.remove_tick(handle)
+
+    def loop_values(self):
+        """Return the loop thread's cycle statistics and what it set aside, or {}."""
+        path = sample_bus.current()
+        if path is None:
+            return {}
+        out = path.loop.stats() if path.loop.ticks or path.loop.cycles else {}
+        if path.outbox is not None:
+            out.update(dds_outbox_sent=path.outbox.sent, dds_outbox_dropped=path.outbox.dropped)
+        out.update(path.outside_report(self))
+        return out
 
     def setup_common(self, hardware_id=''):
         """Create the diagnostics publisher and its timer (every DIAG_PERIOD s)."""
@@ -125,7 +225,7 @@ class NodeBase:
         self.faults = {}            # name -> reason
         self.stop_future = Future()
         self.exit_code = 0
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._diag_pub = self.sample_publisher(DiagnosticArray, '/diagnostics', 10)
         self._hardware_id = hardware_id
         self._diag_timer = self.create_timer(DIAG_PERIOD, self.publish_diagnostics,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -179,6 +279,8 @@ class NodeBase:
             out[f'rejected: {cause}'] = n
         if self._last_reason:
             out['last_rejection'] = self._last_reason
+        for guard in getattr(self, 'command_guards', ()):
+            out.update(guard.diagnostic_values())
         return out
 
     def diagnostic_level(self):
@@ -188,6 +290,9 @@ class NodeBase:
         fresh = self.counters.get('rejected', 0) - self._rejected_at_report
         if fresh:
             return 1, f'rejected {fresh} messages since the last report'
+        outside = [g.topic for g in getattr(self, 'command_guards', ()) if g.foreign]
+        if outside:
+            return 1, f'publishers outside the graph on {", ".join(outside)} (set aside)'
         return 0, 'ok'
 
     def publish_diagnostics(self):
@@ -203,6 +308,25 @@ class NodeBase:
         st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
         arr.status = [st]
         self._diag_pub.publish(arr)
+
+    def on_loop(self, fn, *args):
+        """Run fn(*args) on the loop thread soon (now, without a sample path)."""
+        path = sample_bus.current()
+        if path is None or path.loop.thread is None or path.loop.on_loop():
+            fn(*args)
+        else:
+            path.loop.post(fn, *args)
+
+    def independent_timer(self, period, callback):
+        """
+        Create a steady timer whose callback runs on the executor's thread, not the loop's.
+
+        For a watchdog that must act when the loop thread hangs (the valve driver's).
+        """
+        from rclpy.clock import Clock, ClockType
+        from rclpy.node import Node
+        return Node.create_timer(self, period, callback,
+                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def steady_timer(self, period, callback):
         """Create a timer on the steady clock (wall time, also under use_sim_time)."""
@@ -223,6 +347,35 @@ class NodeBase:
     def wall_ns(self):
         """Return the node clock now (ns): the realtime stamp base."""
         return self.get_clock().now().nanoseconds
+
+
+class LockstepSlices:
+    """
+    A lockstep port's ``should_yield`` / ``defer`` (core/lockstep.py) for a node.
+
+    In one process a lockstep run is one chain of calls; every LOCKSTEP_SLICE s of it
+    the protocol hands its next sample to SamplePath.defer, so what else waits
+    (services, diagnostics, a signal) is answered between two samples.
+    """
+
+    LOCKSTEP_SLICE = 0.02
+    _slice_start = 0.0
+
+    def should_yield(self):
+        """Tell the protocol to hand its next sample over (a slice has passed)."""
+        now = time.monotonic()
+        if now - self._slice_start < self.LOCKSTEP_SLICE:
+            return False
+        self._slice_start = now
+        return True
+
+    def defer(self, fn):
+        """Run fn after what else waits (SamplePath.defer; at once without a path)."""
+        path = sample_bus.current()
+        if path is None:
+            fn()
+        else:
+            path.defer(fn)
 
 
 #: Node kind -> 'module:factory' below pneumatic_pwm_ctrl.nodes (imported on use, so a
@@ -285,7 +438,13 @@ def add_process_options(parser):
     """Add the realtime options every node process takes (see process_setup)."""
     g = parser.add_argument_group('realtime settings of the process')
     g.add_argument('--rt-priority', type=int, metavar='N',
-                   help='run under SCHED_FIFO at priority N (1-99; needs CAP_SYS_NICE)')
+                   help='run the loop thread (sample clock, laws, hand-over) under '
+                        'SCHED_FIFO at priority N (1-99; needs CAP_SYS_NICE); the '
+                        "executor's and DDS's threads stay at normal priority")
+    g.add_argument('--cpu-dma-latency', type=int, metavar='US',
+                   help='hold /dev/cpu_dma_latency at US microseconds while the process '
+                        'runs (0: keep the CPUs out of deep idle states, as cyclictest '
+                        'does; needs root)')
     g.add_argument('--cpus', metavar='LIST',
                    help='pin the process to these CPUs, e.g. 1 or 0,1')
     g.add_argument('--mlock', action='store_true',
@@ -350,6 +509,31 @@ def warn_unknown_overrides(node, argv, kind):
     return names
 
 
+_DMA_LATENCY_FD = []
+
+
+def main_thread_priority(priority):
+    """Run the calling (main, executor) thread at SCHED_FIFO ``priority``; say what was done."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return f'SCHED_FIFO priority {priority} (the executor thread: no sample clock here)'
+    except (ValueError, OSError) as exc:
+        return (f'cannot use SCHED_FIFO priority {priority}: {exc} (needs root or '
+                f'CAP_SYS_NICE, and an rtprio limit: ulimit -r)')
+
+
+def hold_cpu_dma_latency(us):
+    """Request a CPU wake-up latency of ``us`` microseconds for the process's lifetime."""
+    import struct
+    try:
+        fd = os.open('/dev/cpu_dma_latency', os.O_WRONLY)
+        os.write(fd, struct.pack('i', int(us)))
+    except OSError as exc:
+        return f'cannot hold /dev/cpu_dma_latency at {us} us: {exc} (needs root)'
+    _DMA_LATENCY_FD.append(fd)      # held open until the process exits
+    return f'/dev/cpu_dma_latency held at {us} us'
+
+
 def process_setup(opts):
     """
     Apply the realtime options of a process; return the lines that say what was done.
@@ -372,17 +556,10 @@ def process_setup(opts):
             out.append(f'pinned to CPUs {sorted(cpus)}')
         except (ValueError, OSError) as exc:
             out.append(f'cannot pin to CPUs {opts.cpus!r}: {exc}')
-    if opts.rt_priority:
-        # The main thread only (it runs the executor and every callback): with every
-        # thread of the process at one FIFO priority (set before rclpy.init, so that
-        # they inherit it) the pair's processes stopped delivering within seconds and
-        # ignored SIGINT and SIGTERM (docs/realtime.md).
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(opts.rt_priority))
-            out.append(f'SCHED_FIFO priority {opts.rt_priority}')
-        except (ValueError, OSError) as exc:
-            out.append(f'cannot use SCHED_FIFO priority {opts.rt_priority}: {exc} (needs '
-                       f'root or CAP_SYS_NICE, and an rtprio limit: ulimit -r)')
+    # --rt-priority: the loop thread alone runs SCHED_FIFO (sample_path/loop_thread.py),
+    # or the executor's thread in a process without a sample clock (spin_nodes).
+    if getattr(opts, 'cpu_dma_latency', None) is not None:
+        out.append(hold_cpu_dma_latency(opts.cpu_dma_latency))
     if opts.mlock:
         libc = ctypes.CDLL(None, use_errno=True)
         mcl_current, mcl_future = 1, 2
@@ -453,6 +630,11 @@ def _end_rule(nodes):
             stop.set_result(True)
         elif recorders:
             retiring.append(node)
+            if all(n.stop_future.done() for n in ending):
+                for rec in recorders:
+                    finished = getattr(rec, 'sources_finished', None)
+                    if finished is not None:
+                        finished()
         elif all(n.stop_future.done() for n in ending):
             stop.set_result(True)
     for n in hosted:
@@ -462,6 +644,10 @@ def _end_rule(nodes):
 
 def _retire(executor, nodes, node):
     """Take a finished node out of a running process; return its exit code."""
+    for other in nodes:
+        leaving = getattr(other, 'node_leaving', None)
+        if leaving is not None and other is not node:
+            leaving(node)
     executor.remove_node(node)
     nodes.remove(node)
     closer = getattr(node, 'close', None)
@@ -472,14 +658,25 @@ def _retire(executor, nodes, node):
     return code
 
 
+def _wrap_entities(path, node):
+    """Run the callbacks rclpy created without create_* (lifecycle services) on the loop."""
+    for srv in node.services:
+        srv.callback = path.loop.wrap(srv.callback, 2)
+
+
 def spin_nodes(factories, prog, argv, opts):
     """
-    Host nodes in one process on one EventsExecutor until the run ends (_end_rule).
+    Host nodes in one process on a sample path until the run ends (_end_rule).
 
-    ``factories``: [(factory, namespace or None, kind)].  A node "finishes" when its
-    ``stop_future`` is done (a plant after its duration, the recorder after its idle
-    time); SIGINT / SIGTERM end the process cleanly.  Every node is closed and
-    destroyed on the way out; the exit code is the first non-zero ``exit_code``.
+    ``factories``: [(factory, namespace or None, kind)].  The process's DDS
+    participant ignores its own endpoints (sample_path/dds_profile.py), the nodes
+    exchange their messages by hand-over (sample_path/bus.py), and every callback
+    runs on the loop thread (sample_path/loop_thread.py); this thread spins the
+    EventsExecutor, which only hands DDS deliveries, timers and services over to it.
+    A node "finishes" when its ``stop_future`` is done (a plant after its duration,
+    the recorder after its idle time); SIGINT / SIGTERM end the process cleanly.  The
+    loop thread stops first (no sample runs while nodes are taken down), then every
+    node is closed and destroyed; the exit code is the first non-zero ``exit_code``.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -488,47 +685,82 @@ def spin_nodes(factories, prog, argv, opts):
     from ..core.params import ParameterError
     from rclpy.exceptions import ParameterException as RclpyParameterException
     from .ros_args import rcl_error_line
+    from .sample_path import dds_profile
+    previous = os.environ.get(dds_profile.ENV)
+    try:
+        profile, profile_note = dds_profile.install()
+    except (OSError, ValueError) as exc:
+        profile, profile_note = None, f'no in-process hand-over: {exc}'
     try:
         rclpy.init(args=argv)
     except RuntimeError as exc:     # RCLError: rcl refused what parse_cli let through
+        dds_profile.restore(profile, previous)
         print(f'{prog}: error: {rcl_error_line(exc)}', file=sys.stderr, flush=True)
         return 2
-    nodes = []
+    failed = []
+    path = sample_bus.SamplePath(intra=profile is not None, priority=opts.rt_priority,
+                                 on_error=failed.append)
+    sample_bus.install(path)
+    nodes = path.nodes
     code = 0
     executor = None
     try:
         for factory, namespace, kind in factories:
             nodes.append(factory(namespace=namespace) if namespace else factory())
+            if profile is not None:     # the participant exists: the profile was read
+                dds_profile.restore(profile, previous)
+                profile = None
             warn_unknown_overrides(nodes[-1], argv, kind)
         for node in nodes:          # a node that drives its siblings (rig_clock) finds them
             attach = getattr(node, 'attach', None)
             if attach is not None:
                 attach(nodes)
+            _wrap_entities(path, node)
+            path.adopt(node)
         share_time_source(nodes)
-        executor = EventsExecutor()
+        if nodes and nodes[0].get_parameter('use_sim_time').value:
+            path.time_sources.append(nodes[0]._time_source)
+        if any(getattr(n, 'lockstep', True) is False for n in nodes):
+            path.enable_outbox()
+        executor = path.executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)
         stop, retiring = _end_rule(nodes)
+        log = nodes[0].get_logger()
+        log.info(f'{prog}: {profile_note}')
         for line in process_setup(opts):
-            nodes[0].get_logger().info(f'{prog}: {line}')
+            log.info(f'{prog}: {line}')
+        if any(getattr(n, 'runs_sample_clock', False) for n in nodes):
+            path.loop.start()
+            for line in path.loop.notes:
+                log.info(f'{prog}: {line}')
+        elif opts.rt_priority:
+            log.info(f'{prog}: {main_thread_priority(opts.rt_priority)}')
         # EventsExecutor.spin() (rclpy 7.1 wheels) never returns and holds the GIL;
         # spinning with a timeout behaves: callbacks run, signals and stop_future end it.
-        profile = os.environ.get('PNEUMATIC_NODE_PROFILE')
-        if profile:
+        profile_env = os.environ.get('PNEUMATIC_NODE_PROFILE')
+        if profile_env:
             import cProfile
             prof = cProfile.Profile()
             prof.enable()
         cpu0 = time.process_time()
+        last_refresh = 0.0
         try:
-            while rclpy.ok() and not stop.done():
-                executor.spin_until_future_complete(stop, timeout_sec=0.5)
+            while rclpy.ok() and not stop.done() and not failed:
+                executor.spin_once(timeout_sec=0.05)
+                now = time.monotonic()
+                if now - last_refresh > 0.2:
+                    last_refresh = now
+                    path.refresh_counts()
                 while retiring:
-                    code = code or _retire(executor, nodes, retiring.pop())
+                    code = code or path.loop.call(_retire, executor, nodes, retiring.pop())
+            if failed:
+                raise failed[0]
         finally:
-            if profile:
+            if profile_env:
                 prof.disable()
-                prof.dump_stats(f'{profile}.{prog}.{os.getpid()}.prof')
-            if profile or os.environ.get('PNEUMATIC_NODE_CPU') == '1':
+                prof.dump_stats(f'{profile_env}.{prog}.{os.getpid()}.prof')
+            if profile_env or os.environ.get('PNEUMATIC_NODE_CPU') == '1':
                 print(f'{prog}: spin cpu {time.process_time() - cpu0:.3f} s',
                       file=sys.stderr, flush=True)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -545,7 +777,10 @@ def spin_nodes(factories, prog, argv, opts):
         import signal
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
-        # The executor goes first, while its nodes and the context exist: freed after
+        dds_profile.restore(profile, previous)
+        # No sample runs while the nodes are taken down: the loop thread goes first.
+        path.close()
+        # The executor goes next, while its nodes and the context exist: freed after
         # rclpy.try_shutdown (when this frame ends) it crashed the process (SIGSEGV) now
         # and then when stopped soon after start-up.
         if executor is not None:
@@ -559,5 +794,8 @@ def spin_nodes(factories, prog, argv, opts):
                 closer()
             code = code or getattr(node, 'exit_code', 0)
             node.destroy_node()
+        sample_bus.install(None)
         rclpy.try_shutdown()
+        if failed and not code:
+            code = 1
     return code

@@ -46,7 +46,7 @@ def multiarray(label, size, cls):
     return msg
 
 
-class ControllerNode(Node, NodeBase):
+class ControllerNode(NodeBase, Node):
     """
     A controller node around a core.assembly.ControllerBlock; subclasses name the law.
 
@@ -74,8 +74,8 @@ class ControllerNode(Node, NodeBase):
         self.watchdog = Watchdog(safety.sensor_timeout)
         self._warn_model_stroke()
         qos = data_qos(mode)
-        self.pub_duty = self.create_publisher(Float64MultiArray, 'duty_cycle', qos)
-        self.pub_state = self.create_publisher(Float64MultiArray, 'controller_state', qos)
+        self.pub_duty = self.sample_publisher(Float64MultiArray, 'duty_cycle', qos)
+        self.pub_state = self.sample_publisher(Float64MultiArray, 'controller_state', qos)
         self.m_duty = multiarray(DUTY_LABEL, 9, Float64MultiArray)
         self.m_safe = multiarray(DUTY_LABEL, 9, Float64MultiArray)
         self.m_safe.data = list(SAFE_DUTY)

@@ -12,7 +12,9 @@ Lockstep: ``on_sample(k_ns)`` runs once every input carries the same new stamp t
 (re)start the node first waits until its inputs were quiet for
 ``safety.restart_settle`` s and answers only the newest complete sample: the
 TRANSIENT_LOCAL history of a running graph replays up to 1000 old samples, and the
-chain is waiting on exactly the newest one.
+chain is waiting on exactly the newest one.  An input handed over by a node of the
+same process (nodes/sample_path) is the live chain, never a replay: the first one
+ends the settling at once.
 
 Realtime: the law runs on every joint_states whose other inputs are at most
 ``safety.max_input_age`` older; otherwise the sample is counted incomplete.  The
@@ -23,6 +25,7 @@ only by complete samples.
 import time
 
 from .common import finite, stamp_to_ns
+from .sample_path import bus as sample_bus
 from ..core.measurement import Measurement
 from ..core.safety import SensorBounds, StampGate
 
@@ -60,11 +63,11 @@ class ActuatorInputs:
             self._settle_timer = node.steady_timer(min(0.05, self.settle / 3),
                                                    self._settle_check)
         node.counters.update(incomplete_samples=0)
-        node.create_subscription(JointState, 'joint_states', self._on_js, qos)
-        node.create_subscription(FluidPressure, 'pressure_p', self._on_pp, qos)
-        node.create_subscription(FluidPressure, 'pressure_n', self._on_pn, qos)
-        node.create_subscription(WrenchStamped, 'load_cell', self._on_lc, qos)
-        node.create_subscription(reference_type, reference_topic, self._on_ref, qos)
+        node.sample_subscription(JointState, 'joint_states', self._on_js, qos)
+        node.sample_subscription(FluidPressure, 'pressure_p', self._on_pp, qos)
+        node.sample_subscription(FluidPressure, 'pressure_n', self._on_pn, qos)
+        node.sample_subscription(WrenchStamped, 'load_cell', self._on_lc, qos)
+        node.sample_subscription(reference_type, reference_topic, self._on_ref, qos)
 
     def measurement(self, t):
         """Return the core Measurement of the held sensor values at time t."""
@@ -88,6 +91,8 @@ class ActuatorInputs:
         self.gates[which].accept(t_ns)
         self.stamps[which] = t_ns
         if self.lockstep:
+            if self.settling and _handed_over():
+                self._stop_settling()       # the process's own chain: nothing replayed
             if self.settling:
                 self._last_input = time.monotonic()
             elif t_ns > self.done and self.stamps.count(t_ns) == 5:
@@ -102,13 +107,20 @@ class ActuatorInputs:
                 return
             self.on_sample(t_ns)
 
+    def _stop_settling(self):
+        self.settling = False
+        if self._settle_timer is not None:
+            self._settle_timer.cancel()
+            self.node.destroy_timer(self._settle_timer)
+            self._settle_timer = None
+
     def _settle_check(self):
         """Lockstep start: once the inputs were quiet, answer the newest complete sample."""
+        if not self.settling:
+            return
         if self._last_input is None or time.monotonic() - self._last_input < self.settle:
             return
-        self.settling = False
-        self._settle_timer.cancel()
-        self.node.destroy_timer(self._settle_timer)
+        self._stop_settling()
         t_ns = self.stamps[JS]
         if t_ns >= 0 and self.stamps.count(t_ns) == 5:
             if t_ns > 0:
@@ -159,6 +171,12 @@ class ActuatorInputs:
         if t_ns is not None:
             self.ref = ref
             self._check(REF, t_ns)
+
+
+def _handed_over():
+    """Tell whether the message being taken came by hand-over in this process."""
+    path = sample_bus.current()
+    return path is not None and path.depth > 0
 
 
 def parse_trajectory(msg, bounds):

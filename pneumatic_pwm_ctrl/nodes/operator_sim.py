@@ -21,7 +21,7 @@ def _operator_overrides(scenario):
     return {'duration': float(scenario.duration)} if scenario is not None else {}
 
 
-class OperatorSim(Node, NodeBase):
+class OperatorSim(NodeBase, Node):
     """The operator_sim node."""
 
     def __init__(self, **node_kwargs):
@@ -39,9 +39,9 @@ class OperatorSim(Node, NodeBase):
         self.gate = StampGate('joint_states', self.clock.dt_ns, mode == 'lockstep',
                               safety.max_input_age, safety.max_input_lead)
         qos = data_qos(mode)
-        self.pub = self.create_publisher(WrenchStamped, 'external_force', qos)
+        self.pub = self.sample_publisher(WrenchStamped, 'external_force', qos)
         self.msg = WrenchStamped()
-        self.create_subscription(JointState, 'joint_states', self._on_js, qos)
+        self.sample_subscription(JointState, 'joint_states', self._on_js, qos)
 
     def _on_js(self, msg):
         values, reason = self.bounds.joint_state_msg(msg)

@@ -33,10 +33,11 @@ import time
 
 from rclpy.lifecycle import LifecycleNode
 
+from . import recorder_progress
 from .arming_node import ArmingNode
 from .command_guard import CommandSourceGuard
-from .common import (check_valves, data_qos, NodeBase, run_node, SampleTime,
-                     set_stamp, stamp_to_ns)
+from .common import (check_valves, data_qos, LockstepSlices, NodeBase, run_node,
+                     SampleTime, set_stamp, stamp_to_ns)
 from .params import NodeParams
 from .startup import StartupGate
 from ..core.arming import Arming
@@ -50,7 +51,7 @@ from ..core.safety import CLOSED_VALVES, protocol_sample, SensorBounds, StampGat
 STALL_AFTER = 5.0
 
 
-class PlantSim(ArmingNode, LifecycleNode, NodeBase):
+class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
     """The plant_sim node (see the module docstring)."""
 
     #: Ends by itself after its duration (common.spin_nodes: the run's end rule).
@@ -62,6 +63,7 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
         self.p = NodeParams(self, 'plant_sim')
         self.p.on_change = self._on_params
         self.lockstep = self.p.lockstep
+        self.runs_sample_clock = not self.lockstep     # the loop thread's clock (realtime)
         g = self.p.groups
         self.dt = g['sampling'].period
         self.clock = SampleTime(self.dt, self.lockstep)
@@ -84,11 +86,18 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
                              stalled_waits=0)
         self._make_endpoints()
         self._run_started = None
+        self._tick_handle = None
         self._last_progress = time.monotonic()
         wait = self.lockstep and self.p['wait_for_external_force']
+        self.progress = None
         if self.lockstep:
+            watch = recorder_progress.observers(self, self.p['wait_for_recorder'])
             self.protocol = LockstepPlant(self, self.p['clock_owner'], self._peers(), wait,
-                                          self.n_total)
+                                          self.n_total, observers=watch,
+                                          window=recorder_progress.WINDOW)
+            if watch:
+                self.progress = recorder_progress.RecorderProgress(
+                    self, watch[0], self.protocol, self.clock.dt_ns)
             self.steady_timer(1.0, self._check_lockstep_stall)
         else:
             self.rt = RealtimeClock(self.clock.dt_ns)
@@ -105,7 +114,7 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
             needs += [f'{peer}/lockstep_ready' for peer in self._peers()]
             self.startup = StartupGate(self, self.p['wait_for_nodes'],
                                        self.p['wait_for_recorder'], self.p['startup_delay'],
-                                       [self.pub_js], needs, self._start)
+                                       [self.pub_js], needs, self._start, [self.guard])
         self._last_meas = None
         self.setup_arming(arming, lambda: self._last_meas, self._close_valves)
 
@@ -125,14 +134,16 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
         from sensor_msgs.msg import FluidPressure, JointState
         from std_msgs.msg import UInt8MultiArray
         qos = data_qos(self.p['clock_mode'])
-        self.pub_js = self.create_publisher(JointState, 'joint_states', qos)
-        self.pub_pp = self.create_publisher(FluidPressure, 'pressure_p', qos)
-        self.pub_pn = self.create_publisher(FluidPressure, 'pressure_n', qos)
-        self.pub_lc = self.create_publisher(WrenchStamped, 'load_cell', qos)
+        self.pub_js = self.sample_publisher(JointState, 'joint_states', qos)
+        self.pub_pp = self.sample_publisher(FluidPressure, 'pressure_p', qos)
+        self.pub_pn = self.sample_publisher(FluidPressure, 'pressure_n', qos)
+        self.pub_lc = self.sample_publisher(WrenchStamped, 'load_cell', qos)
         self.guard = CommandSourceGuard(self, 'valve_command', self.p['command_source'])
-        self.create_subscription(UInt8MultiArray, 'valve_command', self._on_valves, qos,
-                                 event_callbacks=self.guard.event_callbacks())
-        self.create_subscription(WrenchStamped, 'external_force', self._on_force, qos)
+        self.sub_valves = self.sample_subscription(
+            UInt8MultiArray, 'valve_command', self._on_valves, qos,
+            event_callbacks=self.guard.event_callbacks())
+        self.guard.subscription = self.sub_valves
+        self.sample_subscription(WrenchStamped, 'external_force', self._on_force, qos)
         var = self.block.groups['plant'].pressure_noise ** 2
         self.m_js = JointState(name=['piston'], position=[0.0], velocity=[0.0], effort=[0.0])
         self.m_pp = FluidPressure(variance=var)
@@ -141,14 +152,14 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
         self.m_clock = Clock()
         if self.lockstep:
             if self.p['clock_owner']:
-                self.pub_clock = self.create_publisher(Clock, '/clock', qos)
+                self.pub_clock = self.sample_publisher(Clock, '/clock', qos)
                 for peer in self._peers():
-                    self.create_subscription(
+                    self.sample_subscription(
                         Clock, f'{peer}/lockstep_ready',
                         lambda msg, peer=peer: self._on_peer_ready(peer, msg), qos)
             else:
-                self.pub_ready = self.create_publisher(Clock, 'lockstep_ready', qos)
-                self.create_subscription(Clock, '/clock', self._on_clock, qos)
+                self.pub_ready = self.sample_publisher(Clock, 'lockstep_ready', qos)
+                self.sample_subscription(Clock, '/clock', self._on_clock, qos)
 
     def _on_params(self, changes):
         self.block.set_params(changes)
@@ -184,6 +195,9 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
         self._last_meas = m
         self.observe_sample(m)
         stamp_ns = self.clock.stamp_ns(k) if stamp_ns is None else stamp_ns
+        # Counted before it goes out: in one process the valve command answering it
+        # comes back (the latency meter) while joint_states is being handed over.
+        self.counters['samples'] += 1
         for msg in (self.m_pp, self.m_pn, self.m_lc, self.m_js):
             set_stamp(msg.header.stamp, stamp_ns)
         self.m_pp.fluid_pressure = m.p_p
@@ -197,7 +211,6 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
         self.pub_pn.publish(self.m_pn)
         self.pub_lc.publish(self.m_lc)
         self.pub_js.publish(js)
-        self.counters['samples'] += 1
 
     def publish_clock(self, k):
         """Owner: publish /clock t_k."""
@@ -277,12 +290,8 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
             self.protocol.start()
         else:
             self._k = 0
-            self.create_timer(self.dt, self._tick, clock=self._steady())
-
-    @staticmethod
-    def _steady():
-        from rclpy.clock import Clock, ClockType
-        return Clock(clock_type=ClockType.STEADY_TIME)
+            self._tick_handle = self._tick
+            self.sample_timer(self.dt, self._tick)
 
     # --- realtime --------------------------------------------------------------------
     def _tick(self):
@@ -318,6 +327,7 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
             self._raise_valve_fault()
         self._k = k0 + steps
         if self.n_total is not None and self._k >= self.n_total:
+            self.cancel_sample_timer(self._tick_handle)
             self.finish()
             return
         self._stamp_and_publish(now)
@@ -337,6 +347,11 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
     # --- diagnostics -----------------------------------------------------------------
     def _check_lockstep_stall(self):
         """Raise lockstep_stalled while no valve_command of the current sample came for 5 s."""
+        if self.progress is not None:
+            self.progress.check()
+            if self.protocol.waiting_for():
+                self._last_progress = time.monotonic()    # waiting for the recorder
+                return
         waited = time.monotonic() - self._last_progress
         if self.protocol.published < 0 or waited <= STALL_AFTER or self.stop_future.done():
             return
@@ -356,6 +371,7 @@ class PlantSim(ArmingNode, LifecycleNode, NodeBase):
         out.update(self.arming_values())
         if not self.lockstep:
             out.update(self.latency.summary())
+        out.update(self.loop_values())
         return out
 
     def close(self):

@@ -26,7 +26,7 @@ from ..core.validation import Watchdog
 VALVE_LABEL = 'valve:U1,U2,U3,U4'
 
 
-class PwmSchedulerNode(Node, NodeBase):
+class PwmSchedulerNode(NodeBase, Node):
     """The pwm_scheduler node."""
 
     def __init__(self, **node_kwargs):
@@ -40,13 +40,14 @@ class PwmSchedulerNode(Node, NodeBase):
         self.block = self._make_block()
         self.dt = self.p.groups['sampling'].period
         qos = data_qos(mode)
-        self.pub = self.create_publisher(UInt8MultiArray, 'valve_command', qos)
+        self.pub = self.sample_publisher(UInt8MultiArray, 'valve_command', qos)
         self.msg = multiarray(VALVE_LABEL, 4, UInt8MultiArray)
         self.m_closed = multiarray(VALVE_LABEL, 4, UInt8MultiArray)
         self.m_closed.data = list(CLOSED_VALVES)
         self.guard = CommandSourceGuard(self, 'duty_cycle', self.p['command_source'])
-        self.create_subscription(Float64MultiArray, 'duty_cycle', self._on_duty, qos,
-                                 event_callbacks=self.guard.event_callbacks())
+        self.guard.subscription = self.sample_subscription(
+            Float64MultiArray, 'duty_cycle', self._on_duty, qos,
+            event_callbacks=self.guard.event_callbacks())
         self.counters.update(switches=0, safe_commands=0)
         safety = self.p.groups['safety']
         self.watchdog = Watchdog(safety.duty_timeout)

@@ -18,7 +18,7 @@ from ..core.assembly import ReferenceBlock
 from ..core.safety import SensorBounds, StampGate
 
 
-class ReferenceGenerator(Node, NodeBase):
+class ReferenceGenerator(NodeBase, Node):
     """The reference_generator node."""
 
     def __init__(self, **node_kwargs):
@@ -36,12 +36,12 @@ class ReferenceGenerator(Node, NodeBase):
         self.gate = StampGate('joint_states', self.clock.dt_ns, mode == 'lockstep',
                               safety.max_input_age, safety.max_input_lead)
         qos = data_qos(mode)
-        self.pub = self.create_publisher(JointTrajectory, 'reference', qos)
+        self.pub = self.sample_publisher(JointTrajectory, 'reference', qos)
         self.msg = JointTrajectory(joint_names=['piston'])
         self.msg.points = [JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
                                                 accelerations=[0.0], effort=[0.0])]
         self.point = self.msg.points[0]
-        self.create_subscription(JointState, 'joint_states', self._on_js, qos)
+        self.sample_subscription(JointState, 'joint_states', self._on_js, qos)
 
     def _on_js(self, msg):
         _, reason = self.bounds.joint_state_msg(msg)

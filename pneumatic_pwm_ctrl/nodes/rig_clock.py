@@ -26,13 +26,14 @@ import time
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp
+from . import recorder_progress
+from .common import data_qos, LockstepSlices, NodeBase, run_node, SampleTime, set_stamp
 from .params import NodeParams
 from .startup import StartupGate
 from ..core.lockstep import LockstepPlant
 
 
-class RigClock(Node, NodeBase):
+class RigClock(LockstepSlices, NodeBase, Node):
     """The rig_clock node (see the module docstring)."""
 
     #: Ends by itself after its duration (common.spin_nodes: the run's end rule).
@@ -44,6 +45,7 @@ class RigClock(Node, NodeBase):
         self.p = NodeParams(self, 'rig_clock')
         g = self.p.groups
         self.lockstep = self.p.lockstep
+        self.runs_sample_clock = not self.lockstep     # the loop thread's clock (realtime)
         self.dt = g['sampling'].period
         self.clock = SampleTime(self.dt, self.lockstep)
         if self.lockstep and not self.p['fake_rig']:
@@ -70,10 +72,16 @@ class RigClock(Node, NodeBase):
         self.pub_clock = None
         if self.lockstep:
             from rosgraph_msgs.msg import Clock
-            self.pub_clock = self.create_publisher(Clock, '/clock',
+            self.pub_clock = self.sample_publisher(Clock, '/clock',
                                                    data_qos(self.p['clock_mode']))
             self.m_clock = Clock()
-            self.protocol = LockstepPlant(self, owner=True, n_total=self.n_total)
+            watch = recorder_progress.observers(self, self.p['wait_for_recorder'])
+            self.protocol = LockstepPlant(self, owner=True, n_total=self.n_total,
+                                          observers=watch, window=recorder_progress.WINDOW)
+            if watch:
+                self.progress = recorder_progress.RecorderProgress(
+                    self, watch[0], self.protocol, self.clock.dt_ns)
+                self.steady_timer(1.0, self.progress.check)
 
     # --- composition -------------------------------------------------------------------
     def attach(self, nodes):
@@ -101,6 +109,7 @@ class RigClock(Node, NodeBase):
             self.valves.line_sink = self.fake.set_levels
         if self.lockstep:
             self.valves.on_command = self.protocol.on_valves
+        self.sensor.on_sample = self.valves.take_sample
         needs = [self.valves.resolve_topic_name('valve_command')]
         self.startup = StartupGate(self, self.p['wait_for_nodes'],
                                    self.p['wait_for_recorder'], self.p['startup_delay'],
@@ -112,17 +121,15 @@ class RigClock(Node, NodeBase):
         if self.lockstep:
             self.protocol.start()
         else:
-            self.steady_timer(self.dt, self._tick)
+            self._tick_handle = self.sample_timer(self.dt, self._tick)
 
     # --- one sample ----------------------------------------------------------------------
     def _sense(self, k, t_ns):
-        """Sample every sensor at t_ns and hand the sample to the valve side's arming."""
+        """Sample every sensor at t_ns; the valve side's arming sees it before the law."""
         if self.fake is not None:
             self.fake.write_sample(k * self.dt)
         if not self.sensor.sample_once(t_ns):
             self.counters['withheld_samples'] += 1
-        if self.sensor.last_good is not None:
-            self.valves.take_sample(self.sensor.last_good)
         self.counters['samples'] += 1
 
     def _tick(self):

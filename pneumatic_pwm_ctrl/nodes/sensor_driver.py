@@ -45,7 +45,7 @@ from ..core.safety import protocol_sample
 from ..hardware.sensors import open_reader, SensorFrontEnd
 
 
-class SensorDriver(LifecycleNode, NodeBase):
+class SensorDriver(NodeBase, LifecycleNode):
     """The sensor_driver node; ``reader`` replaces the IIO reader of ``sensors.*``."""
 
     def __init__(self, reader=None, **node_kwargs):
@@ -58,6 +58,7 @@ class SensorDriver(LifecycleNode, NodeBase):
         self.p.on_change = self._on_params
         mode = self.p['clock_mode']
         self.lockstep = mode == 'lockstep'
+        self.runs_sample_clock = not self.lockstep and self.p['sample_clock'] == 'auto'
         self.dt = self.p.groups['sampling'].period
         self.clock = SampleTime(self.dt, self.lockstep)
         sensors = self.p.groups['sensors']
@@ -69,10 +70,10 @@ class SensorDriver(LifecycleNode, NodeBase):
             self.reader.close()
             raise
         qos = data_qos(mode)
-        self.pub_js = self.create_publisher(JointState, 'joint_states', qos)
-        self.pub_pp = self.create_publisher(FluidPressure, 'pressure_p', qos)
-        self.pub_pn = self.create_publisher(FluidPressure, 'pressure_n', qos)
-        self.pub_lc = self.create_publisher(WrenchStamped, 'load_cell', qos)
+        self.pub_js = self.sample_publisher(JointState, 'joint_states', qos)
+        self.pub_pp = self.sample_publisher(FluidPressure, 'pressure_p', qos)
+        self.pub_pn = self.sample_publisher(FluidPressure, 'pressure_n', qos)
+        self.pub_lc = self.sample_publisher(WrenchStamped, 'load_cell', qos)
         self.m_js = JointState(name=['piston'], position=[0.0], velocity=[0.0], effort=[0.0])
         self.m_pp = FluidPressure(variance=sensors.pressure_p_noise ** 2)
         self.m_pn = FluidPressure(variance=sensors.pressure_n_noise ** 2)
@@ -81,6 +82,7 @@ class SensorDriver(LifecycleNode, NodeBase):
         self.counters.update(withheld_samples=0, no_new_scan=0, late_ticks=0,
                              inactive_samples=0)
         self.last_good = None
+        self.on_sample = None       # the composed rig stack: called with each good sample
         self.arming = Arming(self.p.groups['rig'], self.p.groups['arming'], self.p['auto_arm'])
         self._own_faults = set(self.front.fault_names())
         self._last_k = -1
@@ -89,9 +91,9 @@ class SensorDriver(LifecycleNode, NodeBase):
         if self.p['sample_clock'] == 'auto':
             if self.lockstep:
                 from rosgraph_msgs.msg import Clock
-                self.create_subscription(Clock, '/clock', self._on_clock, qos)
+                self.sample_subscription(Clock, '/clock', self._on_clock, qos)
             else:
-                self._timer = self.steady_timer(self.dt, self._tick)
+                self._timer = self.sample_timer(self.dt, self._tick)
         self.trigger_configure()
         self.get_logger().info(
             f'{self.reader.path} ({"buffered" if self.reader.buffered else "sysfs"}), '
@@ -104,7 +106,8 @@ class SensorDriver(LifecycleNode, NodeBase):
         Sample every sensor now and publish it stamped t_ns (int ns); True if published.
 
         The composed rig stack calls this from its one sample clock (lockstep: t_k =
-        k * sampling.period, as plant_sim's stamps).  A faulty sample publishes
+        k * sampling.period, as plant_sim's stamps); ``on_sample(measurement)`` (set by
+        rig_clock) gets each plausible sample before it goes out.  A faulty sample publishes
         nothing and raises its ERROR; the next plausible one clears it.  While the
         node is inactive nothing is published (``last_good`` still holds the sample);
         with ``auto_arm`` the first sample that passes core.arming.arm_check
@@ -122,6 +125,10 @@ class SensorDriver(LifecycleNode, NodeBase):
             self.last_good = None
             return False
         self.last_good = meas = front.measurement()
+        if self.on_sample is not None:
+            # Before it is published: in one process the chain answers during the
+            # publish, and the valve side's arming must have seen this sample first.
+            self.on_sample(meas)
         if not self.arming.armed:
             if self.arming.observe(meas):
                 self.trigger_activate()

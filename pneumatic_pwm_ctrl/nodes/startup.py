@@ -6,17 +6,23 @@ Start-up handshake of a plant: sample 0 waits until the graph it needs is up.
 (the plant's sensors a subscriber, its inputs a publisher), and (``wait_for_recorder``)
 that the bag recorder reported ``<recorder>/ready`` (it matched every publisher of
 the run); then it waits ``startup_delay`` more and calls ``on_ready``.  While it waits
-it logs what it waits for, by name, every 5 s.
+it logs what it waits for, by name, every 5 s.  The settle time is for DDS discovery:
+when every node waited for lives in the plant's own process (a composed run, where
+the messages are handed over, nodes/sample_path), there is nothing to settle and
+sample 0 follows at once.  A command topic whose publisher DDS has not yet named
+(nodes/command_guard.py, ``pending``) is waited for as well.
 """
 
 import time
+
+from .sample_path import bus as sample_bus
 
 
 class StartupGate:
     """Call ``on_ready()`` once the graph a plant needs is up and settled."""
 
     def __init__(self, node, wait_nodes, recorder, settle, publishers, subscriptions,
-                 on_ready):
+                 on_ready, guards=()):
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from std_msgs.msg import String
         self.node = node
@@ -27,9 +33,10 @@ class StartupGate:
         self.publishers = publishers          # publisher objects that need a subscriber
         self.subscriptions = subscriptions    # topic names that need a publisher
         self.on_ready = on_ready
+        self.guards = list(guards)
         self._up_at = None
         if self.recorder:
-            node.create_subscription(
+            node.sample_subscription(
                 String, f'{self.recorder}/ready', self._on_recorder_ready,
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
@@ -51,7 +58,19 @@ class StartupGate:
                 if p.get_subscription_count() == 0]
         out += [f'a publisher of {t}' for t in self.subscriptions
                 if node.count_publishers(t) == 0]
+        for g in self.guards:
+            g.check()
+            if g.pending:
+                out.append(f'the node name of a publisher of {g.topic}')
         return out
+
+    def all_local(self):
+        """Tell whether every node waited for (and the recorder) is in this process."""
+        path = sample_bus.current()
+        if path is None or not path.intra:
+            return False
+        names = self.wait_nodes + ([self.recorder] if self.recorder else [])
+        return all(path.hosts(n) for n in names)
 
     def _check(self):
         missing = self.missing()
@@ -63,8 +82,11 @@ class StartupGate:
         now = time.monotonic()
         if self._up_at is None:
             self._up_at = now
-        if now - self._up_at < self.settle:
+        if now - self._up_at < self.settle and not self.all_local():
             return
         self._timer.cancel()
         self.node.destroy_timer(self._timer)
+        path = sample_bus.current()
+        if path is not None:
+            path.refresh_counts()   # who listens in other processes, exactly, at sample 0
         self.on_ready()

@@ -30,7 +30,7 @@ from ..core.measurement import Measurement
 from ..core.safety import SensorBounds, StampGate
 
 
-class TeleopCoordinator(Node, NodeBase):
+class TeleopCoordinator(NodeBase, Node):
     """The teleop_coordinator node."""
 
     def __init__(self, **node_kwargs):
@@ -54,8 +54,8 @@ class TeleopCoordinator(Node, NodeBase):
         self.gate_slave = StampGate('slave/load_cell', self.clock.dt_ns, self.lockstep,
                                     safety.max_input_age, safety.max_input_lead)
         qos = data_qos(mode)
-        self.pub_ref = self.create_publisher(JointTrajectory, 'slave/reference', qos)
-        self.pub_force = self.create_publisher(WrenchStamped, 'master/force_reference', qos)
+        self.pub_ref = self.sample_publisher(JointTrajectory, 'slave/reference', qos)
+        self.pub_force = self.sample_publisher(WrenchStamped, 'master/force_reference', qos)
         self.m_ref = JointTrajectory(joint_names=['piston'])
         self.m_ref.points = [JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
                                                   accelerations=[0.0], effort=[0.0])]
@@ -63,8 +63,8 @@ class TeleopCoordinator(Node, NodeBase):
         self.m_force = WrenchStamped()
         self._pending = {}            # lockstep: stamp -> {'master': y_m, 'slave': F_e}
         self._stamp = Time()
-        self.create_subscription(JointState, 'master/joint_states', self._on_master, qos)
-        self.create_subscription(WrenchStamped, 'slave/load_cell', self._on_slave, qos)
+        self.sample_subscription(JointState, 'master/joint_states', self._on_master, qos)
+        self.sample_subscription(WrenchStamped, 'slave/load_cell', self._on_slave, qos)
         self.counters.update(references=0, force_references=0, link_sent=0, link_dropped=0,
                              link_delivered=0, pc_dissipated_mj=0)
 

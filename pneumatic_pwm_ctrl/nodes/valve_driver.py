@@ -204,7 +204,7 @@ def make_node(**node_kwargs):
     from .params import NodeParams
     from ..core.arming import Arming
 
-    class ValveDriver(ArmingNode, LifecycleNode, NodeBase):
+    class ValveDriver(ArmingNode, NodeBase, LifecycleNode):
         """The valve_driver node."""
 
         def __init__(self, **node_kwargs):
@@ -230,16 +230,17 @@ def make_node(**node_kwargs):
             qos = data_qos(self.p['clock_mode'])
             from .command_guard import CommandSourceGuard
             self.guard = CommandSourceGuard(self, 'valve_command', self.p['command_source'])
-            self.create_subscription(UInt8MultiArray, 'valve_command', self._on_valves, qos,
-                                     event_callbacks=self.guard.event_callbacks())
+            self.guard.subscription = self.sample_subscription(
+                UInt8MultiArray, 'valve_command', self._on_valves, qos,
+                event_callbacks=self.guard.event_callbacks())
             self.sensors = SensorSample()
             self.on_command = None      # output_clock external: called with each valid one
             if not self.external_clock:
                 self._subscribe_sensors(qos)
             if not self.p.lockstep:
-                from rclpy.clock import Clock, ClockType
-                self.create_timer(min(0.01, self.logic.timeout / 4), self._watchdog,
-                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+                # On the executor's thread, not the loop thread: if the loop thread
+                # hangs, this still closes the valves.
+                self.independent_timer(min(0.01, self.logic.timeout / 4), self._watchdog)
             self.setup_arming(arming, lambda: self.sensors.latest(time.monotonic()),
                               self.logic.close_all)
 
@@ -254,13 +255,13 @@ def make_node(**node_kwargs):
 
         def _subscribe_sensors(self, qos):
             from sensor_msgs.msg import FluidPressure, JointState
-            self.create_subscription(FluidPressure, 'pressure_p',
+            self.sample_subscription(FluidPressure, 'pressure_p',
                                      lambda m: setattr(self.sensors, 'p_p', m.fluid_pressure),
                                      qos)
-            self.create_subscription(FluidPressure, 'pressure_n',
+            self.sample_subscription(FluidPressure, 'pressure_n',
                                      lambda m: setattr(self.sensors, 'p_n', m.fluid_pressure),
                                      qos)
-            self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos)
+            self.sample_subscription(JointState, 'joint_states', self._on_joint_state, qos)
 
         def _on_joint_state(self, msg):
             s = self.sensors
@@ -308,9 +309,12 @@ def make_node(**node_kwargs):
                 self.clear_fault('no_valve_command')
 
         def _watchdog(self):
+            # The valves close here, on the executor's thread; the report goes through
+            # the loop thread like every other publish of the node.
             if self.logic.check_watchdog():
-                self.set_fault('no_valve_command', f'no valid valve_command for more than '
-                               f'{self.logic.timeout:.3f} s: every valve closed')
+                self.on_loop(self.set_fault, 'no_valve_command',
+                             f'no valid valve_command for more than '
+                             f'{self.logic.timeout:.3f} s: every valve closed')
 
         def diagnostic_values(self):
             out = super().diagnostic_values()

@@ -1,0 +1,376 @@
+"""
+Snapshots of the sample topics' messages, and their exact CDR bytes.
+
+A message handed over in one process belongs to its publisher, which refills it for
+the next sample; whoever keeps it past the hand-over (the in-process recorder, the
+DDS outbox of the realtime path) takes a *snapshot*: a tuple of its values, taken in
+about a microsecond on the sample thread.  A writer thread turns the snapshot into
+the CDR bytes rosbag2 and DDS carry (little-endian CDR with its 4-byte encapsulation
+header, padding zeroed), with one ``struct`` format per message shape, built once and
+cached: a few microseconds a message where rosbags' serializer takes about ten.  The
+bytes equal rosbags' serialization of the same message and what a raw DDS
+subscription receives (test/test_sample_path_codecs.py checks both, over random
+messages); :meth:`Codec.rosbags` gives the rosbags message for that check.
+
+:func:`codec` returns the codec of a message type: the sample types of core/graph.py
+have their own; any other type (diagnostics, parameter events, strings) falls back to
+``rclpy.serialize_message`` on the publishing thread and a rosbags round trip on the
+writer thread, which zeroes the padding ``serialize_message`` leaves uninitialised.
+"""
+
+import struct
+
+from ...bag import messages as rb
+
+_TS = rb.TYPESTORE
+#: The encapsulation header of little-endian plain CDR (CDR_LE, options 0).
+CDR_LE = b'\x00\x01\x00\x00'
+
+
+class _Layout:
+    """Build a struct format for one message shape, CDR alignment by offset."""
+
+    def __init__(self):
+        self.parts = ['<']
+        self.off = 0
+
+    def align(self, n):
+        pad = (-self.off) % n
+        if pad:
+            self.parts.append(f'{pad}x')
+            self.off += pad
+
+    def prim(self, code, size):
+        self.align(size)
+        self.parts.append(code)
+        self.off += size
+
+    def string(self, nbytes):
+        """Add a string of ``nbytes`` encoded bytes: length (with NUL), bytes, NUL."""
+        self.prim('I', 4)
+        self.parts.append(f'{nbytes + 1}s')
+        self.off += nbytes + 1
+
+    def f64seq(self, n):
+        self.prim('I', 4)
+        if n:
+            self.align(8)
+            self.parts.append(f'{n}d')
+            self.off += 8 * n
+
+    def bytes_seq(self, n):
+        self.prim('I', 4)
+        self.parts.append(f'{n}s')
+        self.off += n
+
+    def struct(self):
+        return struct.Struct(''.join(self.parts))
+
+
+def _header_layout(lay, frame):
+    lay.prim('i', 4)
+    lay.prim('I', 4)
+    lay.string(len(frame))
+
+
+def _f64(values):
+    return rb._f64(values)
+
+
+class Codec:
+    """A message type's snapshot (publishing thread) and CDR bytes (writer thread)."""
+
+    typename = ''
+
+    def __init__(self):
+        self._structs = {}
+
+    def snapshot(self, msg):
+        """Return the message's values as a tuple (the message may be refilled after)."""
+        raise NotImplementedError
+
+    def cdr(self, snap):
+        """Return the CDR bytes (encapsulation header included) of a snapshot."""
+        key, values = self._flat(snap)
+        st = self._structs.get(key)
+        if st is None:
+            st = self._structs[key] = self._layout(snap)
+        return CDR_LE + st.pack(*values)
+
+    def rosbags(self, snap):
+        """Return the rosbags message of a snapshot (the reference for the bytes)."""
+        raise NotImplementedError
+
+
+def _hdr(m):
+    h = m.header
+    return h.stamp.sec, h.stamp.nanosec, h.frame_id.encode()
+
+
+def _rb_header(s):
+    return rb.Header(stamp=rb.Time(sec=s[0], nanosec=s[1]), frame_id=s[2].decode())
+
+
+class JointStateCodec(Codec):
+    """sensor_msgs/JointState."""
+
+    typename = 'sensor_msgs/msg/JointState'
+
+    def snapshot(self, m):
+        return _hdr(m) + (tuple(n.encode() for n in m.name), tuple(m.position),
+                          tuple(m.velocity), tuple(m.effort))
+
+    def _flat(self, s):
+        names = s[3]
+        key = (len(s[2]), tuple(len(n) for n in names), len(s[4]), len(s[5]), len(s[6]))
+        values = [s[0], s[1], len(s[2]) + 1, s[2], len(names)]
+        for n in names:
+            values += (len(n) + 1, n)
+        for seq in (s[4], s[5], s[6]):
+            values.append(len(seq))
+            values.extend(seq)
+        return key, values
+
+    def _layout(self, s):
+        lay = _Layout()
+        _header_layout(lay, s[2])
+        lay.prim('I', 4)
+        for n in s[3]:
+            lay.string(len(n))
+        for seq in (s[4], s[5], s[6]):
+            lay.f64seq(len(seq))
+        return lay.struct()
+
+    def rosbags(self, s):
+        return rb.JointState(header=_rb_header(s), name=[n.decode() for n in s[3]],
+                             position=_f64(s[4]), velocity=_f64(s[5]), effort=_f64(s[6]))
+
+
+class FluidPressureCodec(Codec):
+    """sensor_msgs/FluidPressure."""
+
+    typename = 'sensor_msgs/msg/FluidPressure'
+
+    def snapshot(self, m):
+        return _hdr(m) + (m.fluid_pressure, m.variance)
+
+    def _flat(self, s):
+        return len(s[2]), [s[0], s[1], len(s[2]) + 1, s[2], s[3], s[4]]
+
+    def _layout(self, s):
+        lay = _Layout()
+        _header_layout(lay, s[2])
+        lay.prim('d', 8)
+        lay.prim('d', 8)
+        return lay.struct()
+
+    def rosbags(self, s):
+        return rb.FluidPressure(header=_rb_header(s), fluid_pressure=s[3], variance=s[4])
+
+
+class WrenchStampedCodec(Codec):
+    """geometry_msgs/WrenchStamped."""
+
+    typename = 'geometry_msgs/msg/WrenchStamped'
+
+    def snapshot(self, m):
+        f, t = m.wrench.force, m.wrench.torque
+        return _hdr(m) + (f.x, f.y, f.z, t.x, t.y, t.z)
+
+    def _flat(self, s):
+        return len(s[2]), [s[0], s[1], len(s[2]) + 1, s[2]] + list(s[3:9])
+
+    def _layout(self, s):
+        lay = _Layout()
+        _header_layout(lay, s[2])
+        for _ in range(6):
+            lay.prim('d', 8)
+        return lay.struct()
+
+    def rosbags(self, s):
+        return rb.WrenchStamped(header=_rb_header(s), wrench=rb.Wrench(
+            force=rb.Vector3(x=s[3], y=s[4], z=s[5]),
+            torque=rb.Vector3(x=s[6], y=s[7], z=s[8])))
+
+
+def _layout_snap(m):
+    layout = m.layout
+    return (tuple((d.label.encode(), d.size, d.stride) for d in layout.dim),
+            layout.data_offset)
+
+
+def _layout_flat(snap, values):
+    dims, offset = snap
+    values.append(len(dims))
+    for label, size, stride in dims:
+        values += (len(label) + 1, label, size, stride)
+    values.append(offset)
+    return tuple(len(d[0]) for d in dims)
+
+
+def _layout_layout(lay, snap):
+    lay.prim('I', 4)
+    for label, _, _ in snap[0]:
+        lay.string(len(label))
+        lay.prim('I', 4)
+        lay.prim('I', 4)
+    lay.prim('I', 4)
+
+
+def _rb_layout(snap):
+    return rb.MultiArrayLayout(
+        dim=[rb.MultiArrayDimension(label=lb.decode(), size=sz, stride=st)
+             for lb, sz, st in snap[0]], data_offset=snap[1])
+
+
+class Float64MultiArrayCodec(Codec):
+    """std_msgs/Float64MultiArray (duty_cycle, controller_state)."""
+
+    typename = 'std_msgs/msg/Float64MultiArray'
+
+    def snapshot(self, m):
+        return (_layout_snap(m), tuple(m.data))
+
+    def _flat(self, s):
+        values = []
+        key = _layout_flat(s[0], values)
+        values.append(len(s[1]))
+        values.extend(s[1])
+        return (key, len(s[1])), values
+
+    def _layout(self, s):
+        lay = _Layout()
+        _layout_layout(lay, s[0])
+        lay.f64seq(len(s[1]))
+        return lay.struct()
+
+    def rosbags(self, s):
+        return rb.Float64MultiArray(layout=_rb_layout(s[0]), data=_f64(s[1]))
+
+
+class UInt8MultiArrayCodec(Codec):
+    """std_msgs/UInt8MultiArray (valve_command)."""
+
+    typename = 'std_msgs/msg/UInt8MultiArray'
+
+    def snapshot(self, m):
+        return (_layout_snap(m), bytes(m.data))
+
+    def _flat(self, s):
+        values = []
+        key = _layout_flat(s[0], values)
+        values += (len(s[1]), s[1])
+        return (key, len(s[1])), values
+
+    def _layout(self, s):
+        lay = _Layout()
+        _layout_layout(lay, s[0])
+        lay.bytes_seq(len(s[1]))
+        return lay.struct()
+
+    def rosbags(self, s):
+        import numpy as np
+        return rb.UInt8MultiArray(layout=_rb_layout(s[0]),
+                                  data=np.frombuffer(s[1], dtype=np.uint8).copy())
+
+
+class JointTrajectoryCodec(Codec):
+    """trajectory_msgs/JointTrajectory (reference: one point)."""
+
+    typename = 'trajectory_msgs/msg/JointTrajectory'
+
+    def snapshot(self, m):
+        points = tuple((tuple(p.positions), tuple(p.velocities), tuple(p.accelerations),
+                        tuple(p.effort), p.time_from_start.sec, p.time_from_start.nanosec)
+                       for p in m.points)
+        return _hdr(m) + (tuple(n.encode() for n in m.joint_names), points)
+
+    def _flat(self, s):
+        names, points = s[3], s[4]
+        values = [s[0], s[1], len(s[2]) + 1, s[2], len(names)]
+        for n in names:
+            values += (len(n) + 1, n)
+        values.append(len(points))
+        for p in points:
+            for seq in p[:4]:
+                values.append(len(seq))
+                values.extend(seq)
+            values += (p[4], p[5])
+        key = (len(s[2]), tuple(len(n) for n in names),
+               tuple(tuple(len(q) for q in p[:4]) for p in points))
+        return key, values
+
+    def _layout(self, s):
+        lay = _Layout()
+        _header_layout(lay, s[2])
+        lay.prim('I', 4)
+        for n in s[3]:
+            lay.string(len(n))
+        lay.prim('I', 4)
+        for p in s[4]:
+            for seq in p[:4]:
+                lay.f64seq(len(seq))
+            lay.prim('i', 4)
+            lay.prim('I', 4)
+        return lay.struct()
+
+    def rosbags(self, s):
+        points = [rb.JointTrajectoryPoint(positions=_f64(p[0]), velocities=_f64(p[1]),
+                                          accelerations=_f64(p[2]), effort=_f64(p[3]),
+                                          time_from_start=rb.Duration(sec=p[4], nanosec=p[5]))
+                  for p in s[4]]
+        return rb.JointTrajectory(header=_rb_header(s),
+                                  joint_names=[n.decode() for n in s[3]], points=points)
+
+
+class ClockCodec(Codec):
+    """rosgraph_msgs/Clock."""
+
+    typename = 'rosgraph_msgs/msg/Clock'
+    _ST = struct.Struct('<iI')
+
+    def snapshot(self, m):
+        return (m.clock.sec, m.clock.nanosec)
+
+    def cdr(self, s):
+        return CDR_LE + self._ST.pack(*s)
+
+    def rosbags(self, s):
+        return rb.Clock(clock=rb.Time(sec=s[0], nanosec=s[1]))
+
+
+class GenericCodec(Codec):
+    """Any other type: rclpy's serializer now, a rosbags round trip later."""
+
+    def __init__(self, typename):
+        super().__init__()
+        self.typename = typename
+
+    def snapshot(self, msg):
+        from rclpy.serialization import serialize_message
+        return serialize_message(msg)
+
+    def rosbags(self, snap):
+        return _TS.deserialize_cdr(snap, self.typename)
+
+    def cdr(self, snap):
+        """Return the bytes of the snapshot with its padding zeroed (a rosbags round trip)."""
+        return bytes(_TS.serialize_cdr(self.rosbags(snap), self.typename))
+
+
+CODECS = {c.typename: c for c in (
+    JointStateCodec(), FluidPressureCodec(), WrenchStampedCodec(), Float64MultiArrayCodec(),
+    UInt8MultiArrayCodec(), JointTrajectoryCodec(), ClockCodec())}
+
+
+def typename_of(msg_type):
+    """Return 'pkg/msg/Name' of an rclpy message class."""
+    module = msg_type.__module__.split('.')[0]
+    return f'{module}/msg/{msg_type.__name__}'
+
+
+def codec(msg_type):
+    """Return the codec of an rclpy message class (or of a 'pkg/msg/Name' string)."""
+    name = msg_type if isinstance(msg_type, str) else typename_of(msg_type)
+    found = CODECS.get(name)
+    return found if found is not None else GenericCodec(name)
