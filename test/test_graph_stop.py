@@ -93,8 +93,9 @@ def _rosbags_counts(bag):
 
 
 def _closed_line(bag):
-    """Return (messages, topics) of the recorder's 'bag closed' log line."""
-    text = (Path(f'{bag}.logs') / 'bag_recorder.log').read_text('utf8', 'replace')
+    """Return (messages, topics) of the recorder's 'bag closed' log line (any process)."""
+    text = ''.join(p.read_text('utf8', 'replace')
+                   for p in sorted(Path(f'{bag}.logs').glob('*.log')))
     found = re.findall(r'bag closed: (\d+) messages on (\d+) topics', text)
     assert found, f'no "bag closed" line in the recorder log:\n{text[-2000:]}'
     return tuple(int(x) for x in found[-1])

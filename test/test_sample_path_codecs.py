@@ -5,7 +5,8 @@ import time
 
 from hypothesis import given, settings, strategies as st
 from pneumatic_pwm_ctrl.bag import messages as rb
-from pneumatic_pwm_ctrl.nodes.sample_path import codecs
+from pneumatic_pwm_ctrl.nodes.sample_path.generic import codec, GenericCodec
+import pytest
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 any_float = st.floats(width=64)
@@ -79,8 +80,8 @@ def messages(draw):
 @settings(max_examples=300, deadline=None)
 @given(messages())
 def test_snapshot_bytes_equal_rosbags_serialization(msg):
-    c = codecs.codec(type(msg))
-    assert not isinstance(c, codecs.GenericCodec)
+    c = codec(type(msg))
+    assert not isinstance(c, GenericCodec)
     snap = c.snapshot(msg)
     expected = bytes(rb.TYPESTORE.serialize_cdr(c.rosbags(snap), c.typename))
     assert c.cdr(snap) == expected
@@ -91,7 +92,7 @@ def test_snapshot_bytes_equal_rosbags_serialization(msg):
 @settings(max_examples=100, deadline=None)
 @given(messages())
 def test_snapshot_survives_a_refill(msg):
-    c = codecs.codec(type(msg))
+    c = codec(type(msg))
     snap = c.snapshot(msg)
     before = c.cdr(snap)
     if hasattr(msg, 'header'):
@@ -107,7 +108,7 @@ def test_snapshot_values_round_trip_through_rosbags():
     m = _msgs()
     js = m['JointState'](name=['piston'], position=[0.01], velocity=[-0.2], effort=[3.5])
     _stamp(js, (12, 345))
-    c = codecs.codec(type(js))
+    c = codec(type(js))
     back = rb.TYPESTORE.deserialize_cdr(c.cdr(c.snapshot(js)), c.typename)
     assert (back.header.stamp.sec, back.header.stamp.nanosec) == (12, 345)
     assert list(back.name) == ['piston']
@@ -118,8 +119,8 @@ def test_other_types_fall_back_with_padding_zeroed():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     msg = DiagnosticArray(status=[DiagnosticStatus(level=b'\x01', name='/a/b', message='m',
                                                    values=[KeyValue(key='k', value='v')])])
-    c = codecs.codec(type(msg))
-    assert isinstance(c, codecs.GenericCodec)
+    c = codec(type(msg))
+    assert isinstance(c, GenericCodec)
     data = c.cdr(c.snapshot(msg))
     back = rb.TYPESTORE.deserialize_cdr(data, 'diagnostic_msgs/msg/DiagnosticArray')
     assert back.status[0].name == '/a/b' and back.status[0].values[0].value == 'v'
@@ -168,8 +169,9 @@ def test_bytes_equal_what_a_raw_dds_subscription_receives(ros):
                     pub.publish(msg)
             executor.spin_once(timeout_sec=0.05)
         for i, name, _, msg in cases:
-            c = codecs.codec(type(msg))
+            c = codec(type(msg))
             assert got.get(i) == c.cdr(c.snapshot(msg)), name
+            assert c.decode(got[i]) == c.snapshot(msg), name
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -187,3 +189,23 @@ def _trajectory(m, rng):
     msg.points = [m['JointTrajectoryPoint'](positions=[rng.random()], velocities=[0.1],
                                             accelerations=[0.2], effort=[0.3])]
     return msg
+
+
+@settings(max_examples=300, deadline=None)
+@given(messages())
+def test_decoding_the_bytes_gives_the_snapshot_back(msg):
+    c = codec(type(msg))
+    snap = c.snapshot(msg)
+    back = c.decode(c.cdr(snap))
+    assert len(back) == len(snap)
+    assert repr(back) == repr(snap)          # NaN-safe equality of nested tuples
+    with pytest.raises(ValueError):
+        c.decode(c.cdr(snap)[:-1] if len(c.cdr(snap)) > 4 else b'')
+
+
+def test_decoding_refuses_what_is_not_plain_little_endian_cdr():
+    c = codec('sensor_msgs/msg/FluidPressure')
+    with pytest.raises(ValueError):
+        c.decode(b'\x00\x00\x00\x00' + bytes(32))      # big-endian CDR
+    with pytest.raises(ValueError):
+        c.decode(b'\x00\x01\x00\x00' + bytes(8))       # too short

@@ -34,18 +34,66 @@ _MSG_HEAD = struct.Struct('<HIQQ')
 _CHUNK_HEAD = struct.Struct('<QQQI')
 
 
-@dataclass
 class TopicSeries:
-    """Messages of one topic in time order: msgtype, t_ns (int64) and messages."""
+    """
+    Messages of one topic in time order: msgtype, t_ns (int64), raw bytes, messages.
 
-    msgtype: str
-    t_ns: np.ndarray
-    messages: list
-    raw: list[bytes] | None = None
+    ``messages`` (rosbags message objects; the raw bytes where they do not
+    deserialise) are made on first use; the extractors below read the sample types
+    through ``snapshots`` (bag/codecs.py: a few microseconds a message instead of
+    rosbags' thirty), None for a message that is not one of its type.
+    """
+
+    def __init__(self, msgtype: str, t_ns: np.ndarray, messages: list | None = None,
+                 raw: list[bytes] | None = None, keep_raw: bool = True) -> None:
+        """Hold a topic's records (``raw``; or ready ``messages``); deserialise nothing yet."""
+        self.msgtype = msgtype
+        self.t_ns = t_ns
+        self._raw = raw
+        self.keep_raw = keep_raw and raw is not None
+        self._messages: list | None = messages
+        self._snapshots: list | None = None
+
+    @property
+    def raw(self) -> list[bytes] | None:
+        """Return the CDR bytes of every message (None unless read with keep_raw)."""
+        return self._raw if self.keep_raw else None
+
+    @property
+    def messages(self) -> list:
+        """Return the rosbags message objects (the bytes where they do not deserialise)."""
+        if self._messages is None:
+            msgs = []
+            for raw in self._raw:
+                try:
+                    msgs.append(TYPESTORE.deserialize_cdr(raw, self.msgtype))
+                except Exception:  # noqa: B902 - unknown type or bad CDR: keep the bytes
+                    msgs.append(raw)
+            self._messages = msgs
+        return self._messages
+
+    @property
+    def snapshots(self) -> list | None:
+        """Return the codec snapshot of each message (None where it is not one)."""
+        if self._snapshots is None:
+            if self._raw is None:
+                return None
+            from .codecs import CODECS
+            codec = CODECS.get(self.msgtype)
+            if codec is None:
+                return None
+            out = []
+            for raw in self._raw:
+                try:
+                    out.append(codec.decode(raw))
+                except (ValueError, struct.error):
+                    out.append(None)
+            self._snapshots = out
+        return self._snapshots
 
     def __len__(self) -> int:
         """Return the number of messages."""
-        return len(self.messages)
+        return len(self._raw if self._raw is not None else self._messages)
 
 
 @dataclass
@@ -287,7 +335,7 @@ def read_bag(path: str | os.PathLike[str], *, keep_raw: bool = False,
 
 
 def _group(records: list[tuple[str, str, int, bytes]], keep_raw: bool) -> dict:
-    """Deserialise records into TopicSeries per topic, stably sorted by time."""
+    """Group records into TopicSeries per topic, stably sorted by time."""
     by_topic: dict[str, list] = {}
     for rec in records:
         by_topic.setdefault(rec[0], []).append(rec)
@@ -295,16 +343,8 @@ def _group(records: list[tuple[str, str, int, bytes]], keep_raw: bool) -> dict:
     for topic, recs in by_topic.items():
         t_ns = np.array([r[2] for r in recs], dtype=np.int64)
         order = np.argsort(t_ns, kind='stable')
-        recs = [recs[i] for i in order]
-        msgtype = recs[0][1]
-        msgs = []
-        for _, rtype, _, raw in recs:
-            try:
-                msgs.append(TYPESTORE.deserialize_cdr(raw, rtype))
-            except Exception:  # noqa: B902 - unknown type or bad CDR: keep the bytes
-                msgs.append(raw)
-        topics[topic] = TopicSeries(msgtype=msgtype, t_ns=t_ns[order], messages=msgs,
-                                    raw=[r[3] for r in recs] if keep_raw else None)
+        topics[topic] = TopicSeries(recs[0][1], t_ns[order],
+                                    raw=[recs[i][3] for i in order], keep_raw=keep_raw)
     return topics
 
 
@@ -328,30 +368,36 @@ def _topic(bag: BagData, topic: str) -> TopicSeries:
 
 
 def series(bag: BagData, topic: str, field_fn: Callable[[Any], Any],
-           dtype: Any = np.float64, size: int | None = None
-           ) -> tuple[np.ndarray, np.ndarray]:
+           dtype: Any = np.float64, size: int | None = None,
+           fast: Callable[[Any], Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """
     Return (t_ns int64 array, array of field_fn(msg)) for an absolute topic.
 
     A message that lacks the field (field_fn raises IndexError, AttributeError or
     TypeError) or, with ``size``, does not give exactly ``size`` values is left out
     and counted in ``bag.skipped[topic]``: a bag records every message on the wire,
-    including malformed ones the nodes rejected.
+    including malformed ones the nodes rejected.  ``fast`` reads the same field from
+    the message's codec snapshot (bag/codecs.py) instead of a rosbags message.
     """
     ts = _topic(bag, topic)
+    items = ts.snapshots if fast is not None else None
+    if items is None or any(s is None for s in items):
+        items, fn = ts.messages, field_fn
+    else:
+        fn = fast
     values = []
     keep = []
-    for i, m in enumerate(ts.messages):
+    for i, m in enumerate(items):
         try:
-            v = field_fn(m)
+            v = fn(m)
             if size is not None and len(v) != size:
                 continue
         except (IndexError, AttributeError, TypeError):
             continue
         values.append(v)
         keep.append(i)
-    if len(keep) != len(ts.messages):
-        bag.skipped[topic] = len(ts.messages) - len(keep)
+    if len(keep) != len(items):
+        bag.skipped[topic] = len(items) - len(keep)
     try:
         arr = np.array(values, dtype=dtype)
     except ValueError:
@@ -362,24 +408,32 @@ def series(bag: BagData, topic: str, field_fn: Callable[[Any], Any],
 
 
 def _fixed(bag: BagData, topic: str, field_fn: Callable[[Any], Any], size: int,
-           dtype: Any) -> tuple[np.ndarray, np.ndarray]:
+           dtype: Any, fast: Callable[[Any], Any] | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
     """Return (t_ns, N x size array) of the messages with exactly size values."""
-    return series(bag, topic, field_fn, dtype, size)
+    return series(bag, topic, field_fn, dtype, size, fast)
 
 
+# The codec snapshots' layout (bag/codecs.py): stamped types start (sec, nanosec,
+# frame_id); JointState (.., names, position, velocity, effort); FluidPressure (..,
+# fluid_pressure, variance); WrenchStamped (.., force x y z, torque x y z); the
+# multi-arrays (layout, data); JointTrajectory (.., joint_names, points).
 def joint_position(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     """Return (t_ns, y) from <ns>/joint_states position[0]."""
-    return series(bag, topic_name(ns, 'joint_states'), lambda m: m.position[0])
+    return series(bag, topic_name(ns, 'joint_states'), lambda m: m.position[0],
+                  fast=lambda s: s[4][0])
 
 
 def joint_velocity(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     """Return (t_ns, y') from <ns>/joint_states velocity[0] (simulator truth)."""
-    return series(bag, topic_name(ns, 'joint_states'), lambda m: m.velocity[0])
+    return series(bag, topic_name(ns, 'joint_states'), lambda m: m.velocity[0],
+                  fast=lambda s: s[5][0])
 
 
 def joint_effort(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     """Return (t_ns, tau) from <ns>/joint_states effort[0]."""
-    return series(bag, topic_name(ns, 'joint_states'), lambda m: m.effort[0])
+    return series(bag, topic_name(ns, 'joint_states'), lambda m: m.effort[0],
+                  fast=lambda s: s[6][0])
 
 
 def pressures(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
@@ -392,10 +446,8 @@ def pressures(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     """
     tp = _topic(bag, topic_name(ns, 'pressure_p'))
     tn = _topic(bag, topic_name(ns, 'pressure_n'))
-    sp = np.array([stamp_ns(m.header.stamp) for m in tp.messages], dtype=np.int64)
-    sn = np.array([stamp_ns(m.header.stamp) for m in tn.messages], dtype=np.int64)
-    pp = np.array([m.fluid_pressure for m in tp.messages], dtype=np.float64)
-    pn = np.array([m.fluid_pressure for m in tn.messages], dtype=np.float64)
+    sp, pp = _stamped_pressures(tp)
+    sn, pn = _stamped_pressures(tn)
     order = np.argsort(sn, kind='stable')
     sn, pn = sn[order], pn[order]
     idx = np.searchsorted(sn, sp, side='right') - 1
@@ -403,14 +455,26 @@ def pressures(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     return tp.t_ns[keep].copy(), np.column_stack([pp[keep], pn[idx[keep]]])
 
 
+def _stamped_pressures(ts: TopicSeries) -> tuple[np.ndarray, np.ndarray]:
+    """Return (header stamps ns, fluid_pressure) of a FluidPressure topic."""
+    snaps = ts.snapshots
+    if snaps is not None and all(s is not None for s in snaps):
+        stamps = np.array([s[0] * 1_000_000_000 + s[1] for s in snaps], dtype=np.int64)
+        return stamps, np.array([s[3] for s in snaps], dtype=np.float64)
+    return (np.array([stamp_ns(m.header.stamp) for m in ts.messages], dtype=np.int64),
+            np.array([m.fluid_pressure for m in ts.messages], dtype=np.float64))
+
+
 def duty_cycles(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     """Return (t_ns, N x 9 duty cycles d_1..d_9)."""
-    return _fixed(bag, topic_name(ns, 'duty_cycle'), lambda m: m.data, 9, np.float64)
+    return _fixed(bag, topic_name(ns, 'duty_cycle'), lambda m: m.data, 9, np.float64,
+                  fast=lambda s: s[1])
 
 
 def valve_states(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     """Return (t_ns, N x 4 uint8 valve states U1..U4)."""
-    return _fixed(bag, topic_name(ns, 'valve_command'), lambda m: m.data, 4, np.uint8)
+    return _fixed(bag, topic_name(ns, 'valve_command'), lambda m: m.data, 4, np.uint8,
+                  fast=lambda s: list(s[1]))
 
 
 def reference(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
@@ -418,19 +482,31 @@ def reference(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     def point(msg: Any) -> list[float]:
         p = msg.points[0]
         return [p.positions[0], p.velocities[0], p.accelerations[0], p.effort[0]]
-    return _fixed(bag, topic_name(ns, 'reference'), point, 4, np.float64)
+
+    def fast(s: Any) -> list[float]:
+        p = s[4][0]
+        return [p[0][0], p[1][0], p[2][0], p[3][0]]
+    return _fixed(bag, topic_name(ns, 'reference'), point, 4, np.float64, fast)
 
 
 def load_cell(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray]:
     """Return (t_ns, measured external force along +y in N) from <ns>/load_cell."""
-    return series(bag, topic_name(ns, 'load_cell'), lambda m: m.wrench.force.x)
+    return series(bag, topic_name(ns, 'load_cell'), lambda m: m.wrench.force.x,
+                  fast=lambda s: s[3])
 
 
 def controller_state(bag: BagData, ns: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Return (t_ns, N x k values, labels) from <ns>/controller_state."""
     ts = _topic(bag, topic_name(ns, 'controller_state'))
-    labels = layout_labels(ts.messages[0]) if ts.messages else []
-    width = len(ts.messages[0].data) if ts.messages else len(labels)
+    snaps = ts.snapshots
+    if snaps and snaps[0] is not None:
+        dims = snaps[0][0][0]
+        label = dims[0][0].decode() if dims else ''
+        labels = label.split(':', 1)[1].split(',') if ':' in label else []
+        width = len(snaps[0][1])
+    else:
+        labels = layout_labels(ts.messages[0]) if len(ts) else []
+        width = len(ts.messages[0].data) if len(ts) else len(labels)
     t_ns, arr = _fixed(bag, topic_name(ns, 'controller_state'), lambda m: m.data, width,
-                       np.float64)
+                       np.float64, fast=lambda s: s[1])
     return t_ns, arr, labels

@@ -62,11 +62,13 @@ def build_parser():
                         help="ROS params file(s) after the run's own (later wins)")
     common.add_argument('--seed', type=int, default=0, help='sensor-noise seed (the pair: '
                         'master N, slave N + 1)')
-    common.add_argument('--composition', choices=plan.COMPOSITIONS, default='actuator',
-                        help='processes: one per node, one per actuator (default), the '
-                             'whole loop in one (the recorder in its own in these three), '
-                             'or all: loop and recorder in one (fastest lockstep; a SIGKILL '
-                             'loses the bag after its last flush; simulated runs only)')
+    common.add_argument('--composition', choices=plan.COMPOSITIONS,
+                        help='processes: one per node, one per actuator, the whole loop in '
+                             'one (the recorder in its own in these three), or all: loop '
+                             'and recorder in one, every message handed over in memory (a '
+                             'SIGKILL loses at most the last 0.2 s of the bag; simulated '
+                             'runs on one host only). Default: all for a simulated run, '
+                             'actuator with --side, single on real valves (--rig)')
     common.add_argument('--respawn', action='store_true',
                         help='start a process that exits during the run (not a plant, not '
                              'the recorder) again, at most 5 times')
@@ -200,6 +202,8 @@ def main(argv=None):
         _check(args)
         loop = _loop(args)
         loop.parts_on(args.side)
+        if args.composition is None:
+            args.composition = plan.default_composition(loop, args.side)
     except (ValueError, OSError) as exc:
         print(f'{prog}: error: {exc}', file=sys.stderr)
         return 2

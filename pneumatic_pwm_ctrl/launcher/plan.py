@@ -108,6 +108,25 @@ def params_yaml(params):
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=False)
 
 
+def real_valves(loop):
+    """Tell whether the loop drives real valves (the rig's valve driver, no fake rig)."""
+    return (any(p.kind == 'valve_driver' for p in loop.parts)
+            and not any(p.params.get('fake_rig') for p in loop.parts))
+
+
+def default_composition(loop, side='all'):
+    """
+    Return the composition a run gets unless asked: the fastest one it allows.
+
+    ``all`` (every message of the run handed over in memory, nodes/sample_path) for a
+    simulated loop on one host; ``actuator`` for one side of a split run (a host per
+    side); ``single`` on real valves, where the recorder keeps a process of its own.
+    """
+    if side != 'all':
+        return 'actuator'
+    return 'single' if real_valves(loop) else 'all'
+
+
 def groups_of(loop, composition):
     """Return [(label, [parts])] for a composition."""
     if composition not in COMPOSITIONS:
@@ -178,9 +197,7 @@ def processes(loop, composition, params_files, bag, repo=None, from_source=False
         ros_params += ['--params-file', f]
     mine = {p.fqn for p in loop.parts_on(side)}
     if composition == 'all':
-        real_valves = (any(p.kind == 'valve_driver' for p in loop.parts)
-                       and not any(p.params.get('fake_rig') for p in loop.parts))
-        if real_valves:
+        if real_valves(loop):
             raise ValueError("composition 'all' is for simulated runs: on real valves the "
                              'recorder keeps a process of its own (use single)')
         if side != 'all':

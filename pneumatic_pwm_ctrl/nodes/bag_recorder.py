@@ -41,7 +41,7 @@ are read from them directly.  Nothing here waits on the run.
 
 Two feeds, one writer (nodes/sample_path): in a process that also hosts the loop
 (composition ``all``) the nodes' messages reach the recorder by hand-over, as
-message objects: it takes a snapshot of each (sample_path/codecs.py) on the loop
+message objects: it takes a snapshot of each (bag/codecs.py) on the loop
 thread; from other processes they come over DDS as raw CDR bytes.  Either way the
 entry goes into one bounded queue (``MAX_QUEUED``; past it an entry is dropped and
 counted in ``queue_dropped``, the sample is never made to wait) that a writer thread
@@ -291,7 +291,7 @@ class BagRecorder(NodeBase, Node):
         def local(msg):
             nonlocal c, stamped_snapshot
             if c is None:
-                from .sample_path.codecs import codec, GenericCodec
+                from .sample_path.generic import codec, GenericCodec
                 c = codec(msgtype)
                 stamped_snapshot = not isinstance(c, GenericCodec)
             snap = c.snapshot(msg)
@@ -550,11 +550,12 @@ class BagRecorder(NodeBase, Node):
         if path is None or not path.intra:
             return out
         for node in path.nodes:
-            fqn = node.get_fully_qualified_name()
-            if node is self or fqn in self.params:
+            if node is self:
                 continue
             try:
-                out[fqn] = {n: p.value for n, p in node._parameters.items()}
+                fqn = node.get_fully_qualified_name()
+                if fqn not in self.params:
+                    out[fqn] = {n: p.value for n, p in node._parameters.items()}
             except Exception:  # noqa: B902 - a node already destroyed
                 continue
         return out

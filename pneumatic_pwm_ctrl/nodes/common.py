@@ -72,6 +72,28 @@ class SampleTime:
         return k * self.dt_ns
 
 
+def unchecked(msg):
+    """
+    Return ``msg`` with rclpy's per-assignment field checks off, nested messages too.
+
+    A node refills the same outgoing message every sample; rosidl's setters assert the
+    type and range of every assigned value (a microsecond or so each, dozens a sample).
+    The values come from the package's own validated computations, and a setter still
+    converts sequences to their array type; the checks are what goes.
+    """
+    if hasattr(msg, '_check_fields'):
+        msg._check_fields = False
+        for slot in msg.__slots__:
+            if slot != '_check_fields':
+                value = getattr(msg, slot, None)
+                if isinstance(value, list):
+                    for v in value:
+                        unchecked(v)
+                else:
+                    unchecked(value)
+    return msg
+
+
 def stamp_to_ns(stamp):
     """Return the integer ns of a builtin_interfaces/Time."""
     return stamp.sec * NS_PER_S + stamp.nanosec
@@ -788,11 +810,14 @@ def spin_nodes(factories, prog, argv, opts):
                 executor.remove_node(node)
             executor.shutdown()
             del executor
-        for node in nodes:
+        # Every node closes before any is destroyed, the recorder last: what the others
+        # publish while closing is in the bag, and it still reads their parameters.
+        for node in sorted(nodes, key=lambda n: getattr(n, 'records_run', False)):
             closer = getattr(node, 'close', None)
             if closer is not None:
                 closer()
             code = code or getattr(node, 'exit_code', 0)
+        for node in nodes:
             node.destroy_node()
         sample_bus.install(None)
         rclpy.try_shutdown()

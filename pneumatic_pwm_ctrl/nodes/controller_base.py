@@ -27,7 +27,7 @@ import time
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, SampleTime
+from .common import data_qos, NodeBase, SampleTime, unchecked
 from .inputs import ActuatorInputs
 from .params import NodeParams
 from ..core.assembly import ControllerBlock
@@ -43,7 +43,7 @@ def multiarray(label, size, cls):
     from std_msgs.msg import MultiArrayDimension
     msg = cls()
     msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=size)]
-    return msg
+    return unchecked(msg)
 
 
 class ControllerNode(NodeBase, Node):

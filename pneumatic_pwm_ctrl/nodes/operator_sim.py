@@ -10,7 +10,7 @@ operator.stiffness / damping / amplitude / frequency change live.
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime
+from .common import data_qos, NodeBase, run_node, SampleTime, unchecked
 from .params import NodeParams
 from ..core.assembly import OperatorBlock
 from ..core.measurement import Measurement
@@ -40,7 +40,7 @@ class OperatorSim(NodeBase, Node):
                               safety.max_input_age, safety.max_input_lead)
         qos = data_qos(mode)
         self.pub = self.sample_publisher(WrenchStamped, 'external_force', qos)
-        self.msg = WrenchStamped()
+        self.msg = unchecked(WrenchStamped())
         self.sample_subscription(JointState, 'joint_states', self._on_js, qos)
 
     def _on_js(self, msg):

@@ -37,7 +37,7 @@ from . import recorder_progress
 from .arming_node import ArmingNode
 from .command_guard import CommandSourceGuard
 from .common import (check_valves, data_qos, LockstepSlices, NodeBase, run_node,
-                     SampleTime, set_stamp, stamp_to_ns)
+                     SampleTime, set_stamp, stamp_to_ns, unchecked)
 from .params import NodeParams
 from .startup import StartupGate
 from ..core.arming import Arming
@@ -145,11 +145,12 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         self.guard.subscription = self.sub_valves
         self.sample_subscription(WrenchStamped, 'external_force', self._on_force, qos)
         var = self.block.groups['plant'].pressure_noise ** 2
-        self.m_js = JointState(name=['piston'], position=[0.0], velocity=[0.0], effort=[0.0])
-        self.m_pp = FluidPressure(variance=var)
-        self.m_pn = FluidPressure(variance=var)
-        self.m_lc = WrenchStamped()
-        self.m_clock = Clock()
+        self.m_js = unchecked(JointState(name=['piston'], position=[0.0], velocity=[0.0],
+                                         effort=[0.0]))
+        self.m_pp = unchecked(FluidPressure(variance=var))
+        self.m_pn = unchecked(FluidPressure(variance=var))
+        self.m_lc = unchecked(WrenchStamped())
+        self.m_clock = unchecked(Clock())
         if self.lockstep:
             if self.p['clock_owner']:
                 self.pub_clock = self.sample_publisher(Clock, '/clock', qos)

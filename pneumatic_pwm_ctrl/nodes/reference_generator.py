@@ -12,7 +12,7 @@ reference.* parameter (core.params.ReferenceParams, validated) rebuilds the refe
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime
+from .common import data_qos, NodeBase, run_node, SampleTime, unchecked
 from .params import NodeParams
 from ..core.assembly import ReferenceBlock
 from ..core.safety import SensorBounds, StampGate
@@ -40,6 +40,7 @@ class ReferenceGenerator(NodeBase, Node):
         self.msg = JointTrajectory(joint_names=['piston'])
         self.msg.points = [JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
                                                 accelerations=[0.0], effort=[0.0])]
+        unchecked(self.msg)
         self.point = self.msg.points[0]
         self.sample_subscription(JointState, 'joint_states', self._on_js, qos)
 

@@ -27,7 +27,8 @@ import time
 from rclpy.node import Node
 
 from . import recorder_progress
-from .common import data_qos, LockstepSlices, NodeBase, run_node, SampleTime, set_stamp
+from .common import (data_qos, LockstepSlices, NodeBase, run_node, SampleTime, set_stamp,
+                     unchecked)
 from .params import NodeParams
 from .startup import StartupGate
 from ..core.lockstep import LockstepPlant
@@ -74,7 +75,7 @@ class RigClock(LockstepSlices, NodeBase, Node):
             from rosgraph_msgs.msg import Clock
             self.pub_clock = self.sample_publisher(Clock, '/clock',
                                                    data_qos(self.p['clock_mode']))
-            self.m_clock = Clock()
+            self.m_clock = unchecked(Clock())
             watch = recorder_progress.observers(self, self.p['wait_for_recorder'])
             self.protocol = LockstepPlant(self, owner=True, n_total=self.n_total,
                                           observers=watch, window=recorder_progress.WINDOW)

@@ -37,7 +37,8 @@ import sys
 
 from rclpy.lifecycle import LifecycleNode
 
-from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp, stamp_to_ns
+from .common import (data_qos, NodeBase, run_node, SampleTime, set_stamp, stamp_to_ns,
+                     unchecked)
 from .params import NodeParams
 from ..core.arming import Arming
 from ..core.assembly import model_rig
@@ -74,10 +75,11 @@ class SensorDriver(NodeBase, LifecycleNode):
         self.pub_pp = self.sample_publisher(FluidPressure, 'pressure_p', qos)
         self.pub_pn = self.sample_publisher(FluidPressure, 'pressure_n', qos)
         self.pub_lc = self.sample_publisher(WrenchStamped, 'load_cell', qos)
-        self.m_js = JointState(name=['piston'], position=[0.0], velocity=[0.0], effort=[0.0])
-        self.m_pp = FluidPressure(variance=sensors.pressure_p_noise ** 2)
-        self.m_pn = FluidPressure(variance=sensors.pressure_n_noise ** 2)
-        self.m_lc = WrenchStamped()
+        self.m_js = unchecked(JointState(name=['piston'], position=[0.0], velocity=[0.0],
+                                         effort=[0.0]))
+        self.m_pp = unchecked(FluidPressure(variance=sensors.pressure_p_noise ** 2))
+        self.m_pn = unchecked(FluidPressure(variance=sensors.pressure_n_noise ** 2))
+        self.m_lc = unchecked(WrenchStamped())
         self._msgs = (self.m_pp, self.m_pn, self.m_lc, self.m_js)
         self.counters.update(withheld_samples=0, no_new_scan=0, late_ticks=0,
                              inactive_samples=0)

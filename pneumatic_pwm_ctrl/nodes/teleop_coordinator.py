@@ -23,7 +23,7 @@ energy its passivity controllers dissipated (mJ).
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp
+from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp, unchecked
 from .params import NodeParams
 from ..core.assembly import CoordinatorBlock
 from ..core.measurement import Measurement
@@ -59,10 +59,11 @@ class TeleopCoordinator(NodeBase, Node):
         self.m_ref = JointTrajectory(joint_names=['piston'])
         self.m_ref.points = [JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
                                                   accelerations=[0.0], effort=[0.0])]
+        unchecked(self.m_ref)
         self.point = self.m_ref.points[0]
-        self.m_force = WrenchStamped()
+        self.m_force = unchecked(WrenchStamped())
         self._pending = {}            # lockstep: stamp -> {'master': y_m, 'slave': F_e}
-        self._stamp = Time()
+        self._stamp = unchecked(Time())
         self.sample_subscription(JointState, 'master/joint_states', self._on_master, qos)
         self.sample_subscription(WrenchStamped, 'slave/load_cell', self._on_slave, qos)
         self.counters.update(references=0, force_references=0, link_sent=0, link_dropped=0,

@@ -26,12 +26,13 @@ come over DDS, as before.
 
 The hand-over contract: a subscriber must take what it needs from the message
 during its callback (the publisher refills the same object next sample); keeping it
-takes a snapshot (codecs.py).  A callback may publish in turn (the chain of a sample
+takes a snapshot (bag/codecs.py).  A callback may publish in turn (the chain of a sample
 runs as nested calls, at most ``MAX_DEPTH`` deep) and a node may be re-entered: a plant
 receives its valve command while it publishes its sensors; the lockstep protocol runs
 its own next sample as a continuation, not as a nested call (core/lockstep.py).
-Transient-local topics of depth 1 (the recorder's ready flag) keep their last message
-for a local subscription that comes later.
+Latched topics (transient local, depth 1: the recorder's ready flag) keep their last
+message for a local subscription that comes later, and always go to DDS too, for a
+subscriber in another process that DDS matches later.
 """
 
 import copy
@@ -239,7 +240,7 @@ class IntraPublisher:
                     ts.clock_callback(msg)
         if route.subscriptions:
             self.path.hand_over(route.subscriptions, msg)
-        if self.external:
+        if self.external or self.latched:
             self.dds_published += 1
             outbox = self.path.outbox
             if outbox is not None and self.loop.on_loop():
@@ -250,9 +251,9 @@ class IntraPublisher:
 
     @property
     def codec(self):
-        """Return the codec of the message type (codecs.py; imported on first use)."""
+        """Return the codec of the message type (generic.py; imported on first use)."""
         if self._codec is None:
-            from .codecs import codec
+            from .generic import codec
             self._codec = codec(self.msg_type)
         return self._codec
 

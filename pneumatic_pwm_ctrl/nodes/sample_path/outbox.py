@@ -3,7 +3,7 @@ The realtime path's DDS outbox: the loop thread never waits for DDS.
 
 realtime_tools' RealtimePublisher in Python: a publish on the loop thread to a topic
 that has subscribers in other processes (``ros2 topic echo``, a recorder or a peer
-host) queues a snapshot of the message (codecs.py, about a microsecond); after the
+host) queues a snapshot of the message (bag/codecs.py, about a microsecond); after the
 cycle the loop thread wakes this thread, which turns each snapshot into CDR bytes and
 publishes them (``publish`` of serialized bytes), so a DDS write that blocks (a
 subscriber joining, a full reliable history) delays only this thread.  The queue is

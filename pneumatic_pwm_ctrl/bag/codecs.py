@@ -1,5 +1,5 @@
 """
-Snapshots of the sample topics' messages, and their exact CDR bytes.
+Snapshots of the sample topics' messages, their exact CDR bytes, and back.
 
 A message handed over in one process belongs to its publisher, which refills it for
 the next sample; whoever keeps it past the hand-over (the in-process recorder, the
@@ -12,15 +12,20 @@ bytes equal rosbags' serialization of the same message and what a raw DDS
 subscription receives (test/test_sample_path_codecs.py checks both, over random
 messages); :meth:`Codec.rosbags` gives the rosbags message for that check.
 
-:func:`codec` returns the codec of a message type: the sample types of core/graph.py
-have their own; any other type (diagnostics, parameter events, strings) falls back to
-``rclpy.serialize_message`` on the publishing thread and a rosbags round trip on the
-writer thread, which zeroes the padding ``serialize_message`` leaves uninitialised.
+``CODECS`` holds the codec of each sample type of core/graph.py; any other type
+(diagnostics, parameter events, strings) goes through nodes/sample_path/generic.py
+(``rclpy.serialize_message`` on the publishing thread, a rosbags round trip on the
+writer thread, which zeroes the padding ``serialize_message`` leaves uninitialised).
+
+:meth:`Codec.decode` is the way back, bytes to snapshot, for the bag reader
+(bag/reader.py): a few microseconds a message where rosbags' deserializer takes
+thirty, so a run's summary reads its bag in a fraction of a second.  No rclpy here:
+a snapshot reads an rclpy message's fields by name.
 """
 
 import struct
 
-from ...bag import messages as rb
+from . import messages as rb
 
 _TS = rb.TYPESTORE
 #: The encapsulation header of little-endian plain CDR (CDR_LE, options 0).
@@ -67,6 +72,70 @@ class _Layout:
         return struct.Struct(''.join(self.parts))
 
 
+class _Cursor:
+    """Read little-endian CDR from a message's bytes, aligned by offset (ValueError if short)."""
+
+    _I = struct.Struct('<i')
+    _U = struct.Struct('<I')
+    _D = struct.Struct('<d')
+
+    def __init__(self, data):
+        data = memoryview(data)
+        if len(data) < 4 or bytes(data[:2]) != b'\x00\x01':
+            raise ValueError('not little-endian plain CDR')
+        self.buf = data[4:]
+        self.off = 0
+
+    def _take(self, st, size):
+        pad = (-self.off) % size
+        start = self.off + pad
+        end = start + size
+        if end > len(self.buf):
+            raise ValueError('message ends early')
+        self.off = end
+        return st.unpack_from(self.buf, start)[0]
+
+    def i32(self):
+        return self._take(self._I, 4)
+
+    def u32(self):
+        return self._take(self._U, 4)
+
+    def f64(self):
+        return self._take(self._D, 8)
+
+    def string(self):
+        n = self.u32()
+        if n < 1 or self.off + n > len(self.buf):
+            raise ValueError('bad string length')
+        raw = bytes(self.buf[self.off:self.off + n - 1])
+        self.off += n
+        return raw
+
+    def f64seq(self):
+        n = self.u32()
+        if not n:
+            return ()
+        pad = (-self.off) % 8
+        start = self.off + pad
+        end = start + 8 * n
+        if end > len(self.buf):
+            raise ValueError('sequence ends early')
+        self.off = end
+        return struct.unpack_from(f'<{n}d', self.buf, start)
+
+    def bytes_seq(self):
+        n = self.u32()
+        if self.off + n > len(self.buf):
+            raise ValueError('sequence ends early')
+        raw = bytes(self.buf[self.off:self.off + n])
+        self.off += n
+        return raw
+
+    def header(self):
+        return (self.i32(), self.u32(), self.string())
+
+
 def _header_layout(lay, frame):
     lay.prim('i', 4)
     lay.prim('I', 4)
@@ -101,10 +170,18 @@ class Codec:
         """Return the rosbags message of a snapshot (the reference for the bytes)."""
         raise NotImplementedError
 
+    def decode(self, data):
+        """Return the snapshot of a message's CDR bytes (ValueError if they are not one)."""
+        return self._decode(_Cursor(data))
 
+
+# The snapshots read rosidl's slots (``_header``, ``_position``...) instead of the
+# properties that wrap them: a property read is a Python call, and a snapshot makes
+# ten to twenty of them (test/test_sample_path_codecs.py checks every field).
 def _hdr(m):
-    h = m.header
-    return h.stamp.sec, h.stamp.nanosec, h.frame_id.encode()
+    h = m._header
+    s = h._stamp
+    return s._sec, s._nanosec, h._frame_id.encode()
 
 
 def _rb_header(s):
@@ -117,8 +194,8 @@ class JointStateCodec(Codec):
     typename = 'sensor_msgs/msg/JointState'
 
     def snapshot(self, m):
-        return _hdr(m) + (tuple(n.encode() for n in m.name), tuple(m.position),
-                          tuple(m.velocity), tuple(m.effort))
+        return _hdr(m) + (tuple(n.encode() for n in m._name), tuple(m._position),
+                          tuple(m._velocity), tuple(m._effort))
 
     def _flat(self, s):
         names = s[3]
@@ -141,6 +218,11 @@ class JointStateCodec(Codec):
             lay.f64seq(len(seq))
         return lay.struct()
 
+    def _decode(self, c):
+        head = c.header()
+        names = tuple(c.string() for _ in range(c.u32()))
+        return head + (names, c.f64seq(), c.f64seq(), c.f64seq())
+
     def rosbags(self, s):
         return rb.JointState(header=_rb_header(s), name=[n.decode() for n in s[3]],
                              position=_f64(s[4]), velocity=_f64(s[5]), effort=_f64(s[6]))
@@ -152,7 +234,7 @@ class FluidPressureCodec(Codec):
     typename = 'sensor_msgs/msg/FluidPressure'
 
     def snapshot(self, m):
-        return _hdr(m) + (m.fluid_pressure, m.variance)
+        return _hdr(m) + (m._fluid_pressure, m._variance)
 
     def _flat(self, s):
         return len(s[2]), [s[0], s[1], len(s[2]) + 1, s[2], s[3], s[4]]
@@ -164,6 +246,9 @@ class FluidPressureCodec(Codec):
         lay.prim('d', 8)
         return lay.struct()
 
+    def _decode(self, c):
+        return c.header() + (c.f64(), c.f64())
+
     def rosbags(self, s):
         return rb.FluidPressure(header=_rb_header(s), fluid_pressure=s[3], variance=s[4])
 
@@ -174,8 +259,9 @@ class WrenchStampedCodec(Codec):
     typename = 'geometry_msgs/msg/WrenchStamped'
 
     def snapshot(self, m):
-        f, t = m.wrench.force, m.wrench.torque
-        return _hdr(m) + (f.x, f.y, f.z, t.x, t.y, t.z)
+        w = m._wrench
+        f, t = w._force, w._torque
+        return _hdr(m) + (f._x, f._y, f._z, t._x, t._y, t._z)
 
     def _flat(self, s):
         return len(s[2]), [s[0], s[1], len(s[2]) + 1, s[2]] + list(s[3:9])
@@ -187,6 +273,9 @@ class WrenchStampedCodec(Codec):
             lay.prim('d', 8)
         return lay.struct()
 
+    def _decode(self, c):
+        return c.header() + tuple(c.f64() for _ in range(6))
+
     def rosbags(self, s):
         return rb.WrenchStamped(header=_rb_header(s), wrench=rb.Wrench(
             force=rb.Vector3(x=s[3], y=s[4], z=s[5]),
@@ -194,9 +283,9 @@ class WrenchStampedCodec(Codec):
 
 
 def _layout_snap(m):
-    layout = m.layout
-    return (tuple((d.label.encode(), d.size, d.stride) for d in layout.dim),
-            layout.data_offset)
+    layout = m._layout
+    return (tuple((d._label.encode(), d._size, d._stride) for d in layout._dim),
+            layout._data_offset)
 
 
 def _layout_flat(snap, values):
@@ -217,6 +306,11 @@ def _layout_layout(lay, snap):
     lay.prim('I', 4)
 
 
+def _decode_layout(c):
+    dims = tuple((c.string(), c.u32(), c.u32()) for _ in range(c.u32()))
+    return (dims, c.u32())
+
+
 def _rb_layout(snap):
     return rb.MultiArrayLayout(
         dim=[rb.MultiArrayDimension(label=lb.decode(), size=sz, stride=st)
@@ -229,7 +323,7 @@ class Float64MultiArrayCodec(Codec):
     typename = 'std_msgs/msg/Float64MultiArray'
 
     def snapshot(self, m):
-        return (_layout_snap(m), tuple(m.data))
+        return (_layout_snap(m), tuple(m._data))
 
     def _flat(self, s):
         values = []
@@ -244,6 +338,9 @@ class Float64MultiArrayCodec(Codec):
         lay.f64seq(len(s[1]))
         return lay.struct()
 
+    def _decode(self, c):
+        return (_decode_layout(c), c.f64seq())
+
     def rosbags(self, s):
         return rb.Float64MultiArray(layout=_rb_layout(s[0]), data=_f64(s[1]))
 
@@ -254,7 +351,7 @@ class UInt8MultiArrayCodec(Codec):
     typename = 'std_msgs/msg/UInt8MultiArray'
 
     def snapshot(self, m):
-        return (_layout_snap(m), bytes(m.data))
+        return (_layout_snap(m), bytes(m._data))
 
     def _flat(self, s):
         values = []
@@ -268,6 +365,9 @@ class UInt8MultiArrayCodec(Codec):
         lay.bytes_seq(len(s[1]))
         return lay.struct()
 
+    def _decode(self, c):
+        return (_decode_layout(c), c.bytes_seq())
+
     def rosbags(self, s):
         import numpy as np
         return rb.UInt8MultiArray(layout=_rb_layout(s[0]),
@@ -280,10 +380,10 @@ class JointTrajectoryCodec(Codec):
     typename = 'trajectory_msgs/msg/JointTrajectory'
 
     def snapshot(self, m):
-        points = tuple((tuple(p.positions), tuple(p.velocities), tuple(p.accelerations),
-                        tuple(p.effort), p.time_from_start.sec, p.time_from_start.nanosec)
-                       for p in m.points)
-        return _hdr(m) + (tuple(n.encode() for n in m.joint_names), points)
+        points = tuple((tuple(p._positions), tuple(p._velocities), tuple(p._accelerations),
+                        tuple(p._effort), p._time_from_start._sec, p._time_from_start._nanosec)
+                       for p in m._points)
+        return _hdr(m) + (tuple(n.encode() for n in m._joint_names), points)
 
     def _flat(self, s):
         names, points = s[3], s[4]
@@ -314,6 +414,13 @@ class JointTrajectoryCodec(Codec):
             lay.prim('I', 4)
         return lay.struct()
 
+    def _decode(self, c):
+        head = c.header()
+        names = tuple(c.string() for _ in range(c.u32()))
+        points = tuple((c.f64seq(), c.f64seq(), c.f64seq(), c.f64seq(), c.i32(), c.u32())
+                       for _ in range(c.u32()))
+        return head + (names, points)
+
     def rosbags(self, s):
         points = [rb.JointTrajectoryPoint(positions=_f64(p[0]), velocities=_f64(p[1]),
                                           accelerations=_f64(p[2]), effort=_f64(p[3]),
@@ -330,47 +437,19 @@ class ClockCodec(Codec):
     _ST = struct.Struct('<iI')
 
     def snapshot(self, m):
-        return (m.clock.sec, m.clock.nanosec)
+        c = m._clock
+        return (c._sec, c._nanosec)
 
     def cdr(self, s):
         return CDR_LE + self._ST.pack(*s)
+
+    def _decode(self, c):
+        return (c.i32(), c.u32())
 
     def rosbags(self, s):
         return rb.Clock(clock=rb.Time(sec=s[0], nanosec=s[1]))
 
 
-class GenericCodec(Codec):
-    """Any other type: rclpy's serializer now, a rosbags round trip later."""
-
-    def __init__(self, typename):
-        super().__init__()
-        self.typename = typename
-
-    def snapshot(self, msg):
-        from rclpy.serialization import serialize_message
-        return serialize_message(msg)
-
-    def rosbags(self, snap):
-        return _TS.deserialize_cdr(snap, self.typename)
-
-    def cdr(self, snap):
-        """Return the bytes of the snapshot with its padding zeroed (a rosbags round trip)."""
-        return bytes(_TS.serialize_cdr(self.rosbags(snap), self.typename))
-
-
 CODECS = {c.typename: c for c in (
     JointStateCodec(), FluidPressureCodec(), WrenchStampedCodec(), Float64MultiArrayCodec(),
     UInt8MultiArrayCodec(), JointTrajectoryCodec(), ClockCodec())}
-
-
-def typename_of(msg_type):
-    """Return 'pkg/msg/Name' of an rclpy message class."""
-    module = msg_type.__module__.split('.')[0]
-    return f'{module}/msg/{msg_type.__name__}'
-
-
-def codec(msg_type):
-    """Return the codec of an rclpy message class (or of a 'pkg/msg/Name' string)."""
-    name = msg_type if isinstance(msg_type, str) else typename_of(msg_type)
-    found = CODECS.get(name)
-    return found if found is not None else GenericCodec(name)
