@@ -209,3 +209,25 @@ def test_decoding_refuses_what_is_not_plain_little_endian_cdr():
         c.decode(b'\x00\x00\x00\x00' + bytes(32))      # big-endian CDR
     with pytest.raises(ValueError):
         c.decode(b'\x00\x01\x00\x00' + bytes(8))       # too short
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(messages(), min_size=1, max_size=6), st.randoms())
+def test_decoding_many_equals_decoding_each(msgs, rnd):
+    """Messages of one type, mixed shapes, some corrupt: decode_many equals decode."""
+    by_type = {}
+    for m in msgs:
+        by_type.setdefault(codec(type(m)).typename, []).append(m)
+    for name, group in by_type.items():
+        c = codec(name)
+        raws = [c.cdr(c.snapshot(m)) for m in group for _ in range(3)]
+        raws.append(raws[0][:-1])                       # cut short
+        raws.append(b'\x00\x00\x00\x00' + raws[0][4:])  # big-endian flag
+        rnd.shuffle(raws)
+        many = c.decode_many(raws)
+        for raw, snap in zip(raws, many):
+            try:
+                want = c.decode(raw)
+            except ValueError:
+                want = None
+            assert repr(snap) == repr(want)

@@ -120,15 +120,46 @@ def _note_skipped(out, bag):
     return out
 
 
+def warm_up():
+    """Import what a summary needs (scipy.signal, matplotlib): about a second."""
+    from ..core import metrics
+    from . import plots  # noqa: F401
+    metrics.highpass(np.zeros(64), 0.002)
+
+
+def _bag_from_stdin():
+    """
+    Warm up, then read the bag path from the first line of stdin ('' or EOF: none).
+
+    pneumatic_graph starts the summary this way when the run starts, so the imports
+    overlap the run; a Ctrl-C to the run's process group is the launcher's to handle
+    until the path comes.
+    """
+    import signal
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    warm_up()
+    line = sys.stdin.readline().strip()
+    signal.signal(signal.SIGINT, old)
+    return line or None
+
+
 def main(argv=None):
     """Print the metrics of a bag (text, or one JSON object with --json)."""
     p = argparse.ArgumentParser(prog='pneumatic_pwm_ctrl.analysis.summary',
                                 description=__doc__.strip().splitlines()[0])
-    p.add_argument('bag', help='bag directory')
+    p.add_argument('bag', nargs='?', help='bag directory')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--figure', metavar='PNG', help="a pair's Fig. 15 style figure (default "
                    'BAG.fig15.png next to the bag; "" for none)')
+    p.add_argument('--bag-from-stdin', action='store_true',
+                   help='import first, then read the bag path from stdin (pneumatic_graph)')
     args = p.parse_args(argv)
+    if args.bag_from_stdin:
+        args.bag = _bag_from_stdin()
+        if args.bag is None:
+            return 0
+    elif args.bag is None:
+        p.error('the bag directory is required')
     figure = f'{args.bag.rstrip("/")}.fig15.png' if args.figure is None else args.figure
     try:
         out = summarize(args.bag, figure)

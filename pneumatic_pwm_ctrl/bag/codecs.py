@@ -33,11 +33,18 @@ CDR_LE = b'\x00\x01\x00\x00'
 
 
 class _Layout:
-    """Build a struct format for one message shape, CDR alignment by offset."""
+    """
+    Build a struct format for one message shape, CDR alignment by offset.
+
+    ``kinds`` says what each packed value is: ``leaf`` (a value of the snapshot),
+    ``len`` (a string length or sequence count, fixed by the shape) or ``str`` (a
+    string with its NUL).
+    """
 
     def __init__(self):
         self.parts = ['<']
         self.off = 0
+        self.kinds = []
 
     def align(self, n):
         pad = (-self.off) % n
@@ -45,31 +52,54 @@ class _Layout:
             self.parts.append(f'{pad}x')
             self.off += pad
 
-    def prim(self, code, size):
+    def prim(self, code, size, kind='leaf'):
         self.align(size)
         self.parts.append(code)
         self.off += size
+        self.kinds.append(kind)
+
+    def count(self):
+        """Add a sequence's element count."""
+        self.prim('I', 4, 'len')
 
     def string(self, nbytes):
         """Add a string of ``nbytes`` encoded bytes: length (with NUL), bytes, NUL."""
-        self.prim('I', 4)
+        self.prim('I', 4, 'len')
         self.parts.append(f'{nbytes + 1}s')
         self.off += nbytes + 1
+        self.kinds.append('str')
 
     def f64seq(self, n):
-        self.prim('I', 4)
+        self.count()
         if n:
             self.align(8)
             self.parts.append(f'{n}d')
             self.off += 8 * n
+            self.kinds.extend(['leaf'] * n)
 
     def bytes_seq(self, n):
-        self.prim('I', 4)
+        self.count()
         self.parts.append(f'{n}s')
         self.off += n
+        self.kinds.append('leaf')
 
     def struct(self):
-        return struct.Struct(''.join(self.parts))
+        return _Shape(struct.Struct(''.join(self.parts)), tuple(self.kinds))
+
+
+class _Shape:
+    """One message shape: its struct and what each of its values is (_Layout.kinds)."""
+
+    __slots__ = ('st', 'kinds', 'size', 'pack', 'unpack_from', 'fixed', 'strings')
+
+    def __init__(self, st, kinds):
+        self.st = st
+        self.kinds = kinds
+        self.size = st.size
+        self.pack = st.pack
+        self.unpack_from = st.unpack_from
+        self.fixed = [i for i, k in enumerate(kinds) if k == 'len']
+        self.strings = [i for i, k in enumerate(kinds) if k == 'str']
 
 
 class _Cursor:
@@ -174,6 +204,64 @@ class Codec:
         """Return the snapshot of a message's CDR bytes (ValueError if they are not one)."""
         return self._decode(_Cursor(data))
 
+    def decode_many(self, raws):
+        """
+        Return the snapshots of many messages' bytes (None for one that is not one).
+
+        The messages of one shape (a topic's, nearly always) are unpacked with that
+        shape's struct, the first of each length decoded in full to learn it: a
+        microsecond or two a message.  A message whose lengths and counts differ from
+        its shape's is decoded in full; one that is not a message of the type gives None.
+        """
+        shapes = {}
+        out = []
+        for raw in raws:
+            entry = shapes.get(len(raw))
+            if entry is None:
+                snap = self._try_decode(raw)
+                if snap is not None:
+                    key, values = self._flat(snap)
+                    shape = self._structs.get(key) or self._layout(snap)
+                    self._structs[key] = shape
+                    shapes[len(raw)] = (shape, values, _builder(snap, shape.kinds))
+                out.append(snap)
+                continue
+            shape, ref, build = entry
+            snap = None
+            if len(raw) == 4 + shape.size and raw[:2] == b'\x00\x01':
+                values = shape.unpack_from(raw, 4)
+                if all(values[i] == ref[i] for i in shape.fixed) and \
+                        all(values[i][-1:] == b'\x00' for i in shape.strings):
+                    snap = build(values)
+            out.append(snap if snap is not None else self._try_decode(raw))
+        return out
+
+    def _try_decode(self, raw):
+        try:
+            return self.decode(raw)
+        except (ValueError, struct.error):
+            return None
+
+
+def _builder(template, kinds):
+    """
+    Return a function: a shape's unpacked struct values -> the snapshot they make.
+
+    The snapshot's nesting of tuples is ``template``'s; each of its leaves is the next
+    value that is not a length (``kinds``), strings without their NUL.  Built once per
+    shape as one expression (as namedtuple builds its class), so a message costs one
+    call instead of a walk of the nesting.
+    """
+    index = iter([f'v[{i}][:-1]' if k == 'str' else f'v[{i}]'
+                  for i, k in enumerate(kinds) if k != 'len'])
+
+    def expr(t):
+        if isinstance(t, tuple):
+            inner = ', '.join(expr(x) for x in t)
+            return f'({inner},)' if len(t) == 1 else f'({inner})'
+        return next(index)
+    return eval(f'lambda v: {expr(template)}')  # noqa: S307 - built from indices only
+
 
 # The snapshots read rosidl's slots (``_header``, ``_position``...) instead of the
 # properties that wrap them: a property read is a Python call, and a snapshot makes
@@ -211,7 +299,7 @@ class JointStateCodec(Codec):
     def _layout(self, s):
         lay = _Layout()
         _header_layout(lay, s[2])
-        lay.prim('I', 4)
+        lay.count()
         for n in s[3]:
             lay.string(len(n))
         for seq in (s[4], s[5], s[6]):
@@ -298,7 +386,7 @@ def _layout_flat(snap, values):
 
 
 def _layout_layout(lay, snap):
-    lay.prim('I', 4)
+    lay.count()
     for label, _, _ in snap[0]:
         lay.string(len(label))
         lay.prim('I', 4)
@@ -403,10 +491,10 @@ class JointTrajectoryCodec(Codec):
     def _layout(self, s):
         lay = _Layout()
         _header_layout(lay, s[2])
-        lay.prim('I', 4)
+        lay.count()
         for n in s[3]:
             lay.string(len(n))
-        lay.prim('I', 4)
+        lay.count()
         for p in s[4]:
             for seq in p[:4]:
                 lay.f64seq(len(seq))
@@ -445,6 +533,15 @@ class ClockCodec(Codec):
 
     def _decode(self, c):
         return (c.i32(), c.u32())
+
+    def _flat(self, s):
+        return (), [s[0], s[1]]
+
+    def _layout(self, s):
+        lay = _Layout()
+        lay.prim('i', 4)
+        lay.prim('I', 4)
+        return lay.struct()
 
     def rosbags(self, s):
         return rb.Clock(clock=rb.Time(sec=s[0], nanosec=s[1]))

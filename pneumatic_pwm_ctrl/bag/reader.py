@@ -82,13 +82,7 @@ class TopicSeries:
             codec = CODECS.get(self.msgtype)
             if codec is None:
                 return None
-            out = []
-            for raw in self._raw:
-                try:
-                    out.append(codec.decode(raw))
-                except (ValueError, struct.error):
-                    out.append(None)
-            self._snapshots = out
+            self._snapshots = codec.decode_many(self._raw)
         return self._snapshots
 
     def __len__(self) -> int:
@@ -263,6 +257,22 @@ def _with_rosbags(path: Path, topics: Collection[str] | None = None
     return out
 
 
+def _ends_with_magic(path: Path) -> bool:
+    """Tell whether an MCAP file ends with its closing magic (it was closed)."""
+    try:
+        with open(path, 'rb') as f:
+            f.seek(-len(MCAP_MAGIC), os.SEEK_END)
+            return f.read() == MCAP_MAGIC
+    except OSError:
+        return False
+
+
+def _meta_count(info: dict | None) -> int | None:
+    """Return metadata.yaml's message_count, or None."""
+    count = (info or {}).get('message_count')
+    return count if isinstance(count, int) else None
+
+
 def _storage_files(bagdir: Path, info: dict | None) -> list[Path]:
     """Return the storage files of a bag directory (metadata order, else *.mcap)."""
     if info and isinstance(info.get('relative_file_paths'), list):
@@ -306,7 +316,17 @@ def read_bag(path: str | os.PathLike[str], *, keep_raw: bool = False,
 
     problems = [meta_problem] if meta_problem else []
     records = None
-    if path.is_dir() and not meta_problem:
+    if path.is_dir() and not meta_problem and len(files) == 1:
+        # A complete bag of one file: the sequential scan reads it to its footer in a
+        # third of the time rosbags' reader takes, the same records in the same order
+        # per topic (test/test_bag.py); the count must match metadata.yaml's.
+        scan = _Scan()
+        if _ends_with_magic(files[0]) and not _scan_mcap(files[0], scan) and \
+                len(scan.messages) == _meta_count(info):
+            records = scan.messages
+            if topics is not None:
+                records = [r for r in records if r[0] in topics]
+    if records is None and path.is_dir() and not meta_problem:
         try:
             records = _with_rosbags(path, topics)
         except Exception as exc:  # noqa: B902 - rosbags raises many types on bad bags

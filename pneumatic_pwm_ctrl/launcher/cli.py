@@ -260,6 +260,7 @@ def main(argv=None):
           flush=True)
     sup = Supervisor(procs, logdir, env, args.respawn,
                      plant_grace=5.0 if args.clock == 'lockstep' else 15.0)
+    summarizer = _start_summary(env) if records else None
     stopped = []
 
     def _on_signal(signum, frame):
@@ -283,19 +284,43 @@ def main(argv=None):
         sup.log(f'side {args.side} done (status {code}); the summary comes from the '
                 f'{plan.recorder_side(loop)} side, which records the bag')
         return code
-    return _summary(bag, code)
+    return _summary(bag, code, summarizer)
 
 
-def _summary(bag, code):
+def _start_summary(env):
+    """
+    Start the run's summary process now: it imports while the run runs (about 1 s).
+
+    It waits for the bag path on its stdin (analysis/summary.py --bag-from-stdin);
+    None when it cannot be started (the summary then runs in this process).
+    """
+    import subprocess
+    try:
+        return subprocess.Popen([sys.executable, '-m', 'pneumatic_pwm_ctrl.analysis.summary',
+                                 '--bag-from-stdin'], stdin=subprocess.PIPE, env=env,
+                                text=True)
+    except OSError:
+        return None
+
+
+def _summary(bag, code, summarizer=None):
     """Print the run's metrics from its bag; return the run's exit code."""
-    if not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
+    have_bag = os.path.isfile(os.path.join(bag, 'metadata.yaml'))
+    if summarizer is not None:
+        try:
+            summarizer.communicate(f'{bag if have_bag else ""}\n', timeout=600)
+        except Exception as exc:  # noqa: B902 - a summary failure must not hide the run's code
+            summarizer.kill()
+            print(f'[graph] no summary of the bag {bag}: {exc}', file=sys.stderr)
+    if not have_bag:
         print(f'[graph] no bag at {bag} (see the logs in {bag}.logs)', file=sys.stderr)
         return code or 1
-    from ..analysis import summary
-    try:
-        summary.main([bag])
-    except Exception as exc:  # noqa: B902 - a summary failure must not hide the run's code
-        print(f'[graph] no summary of the bag {bag}: {exc}', file=sys.stderr)
+    if summarizer is None:
+        from ..analysis import summary
+        try:
+            summary.main([bag])
+        except Exception as exc:  # noqa: B902 - a summary failure must not hide the code
+            print(f'[graph] no summary of the bag {bag}: {exc}', file=sys.stderr)
     return code
 
 

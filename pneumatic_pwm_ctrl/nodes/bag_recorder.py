@@ -424,8 +424,11 @@ class BagRecorder(NodeBase, Node):
         else:
             if self._matched_since is None:
                 self._matched_since = now
-            if now - self._matched_since < READY_HOLD:
-                return
+            path = sample_bus.current()
+            local = path is not None and path.intra and all(path.hosts(n)
+                                                            for n in self.wait_nodes)
+            if now - self._matched_since < READY_HOLD and not local:
+                return          # DDS discovery settles; handed-over edges need not
             n = sum(sub.get_publisher_count() for t, sub in self.subs.items()
                     if t not in META_TOPICS)
             text = f'ready: {n} publishers matched'
