@@ -42,12 +42,16 @@
   <exec_depend>python3-libgpiod</exec_depend>
   <!-- optional: the Dask executor of pneumatic_identify and pneumatic_reproduce -->
   <exec_depend>python3-distributed</exec_depend>
+  <!-- the progress line of pneumatic_graph and pneumatic_identify on a terminal -->
+  <exec_depend>python3-rich</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-catkin-pkg-modules</test_depend>
+  <!-- test_description.py parses the URDF with ROS's Python URDF parser -->
+  <test_depend>urdfdom_py</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

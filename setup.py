@@ -127,6 +127,7 @@ setup(
         'ruamel.yaml',
         'matplotlib',
         'jinja2',
+        'rich',
     ],
     extras_require={
         # pneumatic_identify --dask / pneumatic_reproduce --dask (core/executors.py)

@@ -154,11 +154,17 @@ def summary_json(repo, bag):
     return json.loads(m.group(0))
 
 
-def cyclictest(seconds):
-    """Return cyclictest's wake-up latency at 500 Hz, normal priority (us)."""
+def cyclictest(seconds, priority=None):
+    """
+    Return cyclictest's wake-up latency at 500 Hz (us): normal priority, or FIFO.
+
+    cyclictest holds /dev/cpu_dma_latency at 0 while it runs, as the realtime runs do
+    (pneumatic_graph --cpu-dma-latency, default 0 with --clock realtime).
+    """
+    prio = ['-p', str(priority)] if priority else []
     try:
         res = subprocess.run(['cyclictest', '-q', '-t1', '-i', '2000', '-D', str(seconds),
-                              '-h', '5000', '--policy', 'other', '-p', '0'],
+                              '-h', '5000'] + prio,
                              capture_output=True, text=True, timeout=seconds + 30)
     except FileNotFoundError:
         return {'error': 'cyclictest not found (apt-get install -y rt-tests)'}
@@ -221,7 +227,9 @@ def main():
     try:
         if 'cyclictest' not in skip:
             out['cyclictest'] = cyclictest(int(opts.cyclictest))
-            print(f'cyclictest {out["cyclictest"]}', file=sys.stderr, flush=True)
+            out['cyclictest_fifo50'] = cyclictest(int(opts.cyclictest), 50)
+            print(f'cyclictest {out["cyclictest"]} fifo50 {out["cyclictest_fifo50"]}',
+                  file=sys.stderr, flush=True)
         runs = []
         if 'loop' not in skip:
             runs.append(('realtime_loop', 'position_loop.sh',

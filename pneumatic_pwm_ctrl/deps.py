@@ -60,15 +60,21 @@ IMPORTS = {
     'distributed': Dep('python3-distributed', 'distributed', optional=True,
                        note='--dask of pneumatic_identify / pneumatic_reproduce only '
                             '(core/executors.py); pip: the dask extra, dask[distributed]'),
+    'rich': Dep('python3-rich', 'rich', optional=True,
+                note='the progress line on a terminal (progress.py); a plain line without'),
     'pytest': Dep('python3-pytest', 'pytest'),
     'hypothesis': Dep('python3-hypothesis', 'hypothesis'),
     'catkin_pkg': Dep('python3-catkin-pkg-modules', 'catkin-pkg',
                       note='tests: validates package.xml as colcon and rosdep read it'),
+    'urdf_parser_py': Dep('urdfdom_py', 'urdf-parser-py',
+                          note='tests: parses the generated URDF (ROS package urdfdom_py)'),
     # pip only: rosdep installs it with pip (no OS package).
     'rosbags': Dep('python3-rosbags-pip', 'rosbags', note='pip only'),
     # Installed with another dependency: no key of their own.
     'lz4': Dep(None, 'lz4', 'rosbags', note='reading lz4-compressed bags; a rosbags '
                                             'requirement'),
+    'cloudpickle': Dep(None, 'cloudpickle', 'distributed',
+                       note="tests: the Dask workers get the test module's jobs by value"),
     'backports': Dep(None, 'backports.zstd', 'rosbags',
                      note='reading zstd-compressed bags before Python 3.14; a rosbags '
                           'requirement'),

@@ -104,6 +104,18 @@ def render():
         for t in node['topics']:
             out.append(f'| `{t.name}` | `{t.type}` | {t.direction} | {t.rate} | {t.when} |')
         out.append('')
+        out.append('### Services\n')
+        own = spec.SERVICES.get(name, [])
+        if own:
+            out.append('| service | type | what it does |')
+            out.append('|---|---|---|')
+            for s in own:
+                out.append(f'| `{s.name}` | `{s.type}` | {_cell(s.desc)} |')
+            out.append('')
+        out.append('Every node also has the parameter services (`~/describe_parameters`, '
+                   '`~/get_parameter_types`, `~/get_parameters`, `~/list_parameters`, '
+                   '`~/set_parameters`, `~/set_parameters_atomically`) and '
+                   '`~/get_type_description`.\n')
         out.append('### Parameters\n')
         out.append('| parameter | default | unit | range | read-only | description (source) |')
         out.append('|---|---|---|---|---|---|')

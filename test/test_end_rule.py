@@ -13,11 +13,17 @@ from rclpy.task import Future
 class Fake:
     """A hosted node as the end rule sees it."""
 
-    def __init__(self, finite=False, recorder=False):
+    run_ended = False
+
+    def __init__(self, finite=False, recorder=False, ns='/actuator'):
         self.stop_future = Future()
         self.exit_code = 0
         self.finite_run = finite
         self.records_run = recorder
+        self.ns = ns
+
+    def get_namespace(self):
+        return self.ns
 
     def finish(self, code=0):
         self.exit_code = code
@@ -62,3 +68,16 @@ def test_with_the_recorder_the_plants_retire_and_the_bag_ends_it():
     assert not stop.done() and retiring == [plant]
     rec.finish()
     assert stop.done()
+
+
+def test_a_plant_that_ends_as_planned_stands_its_sides_watchdogs_down():
+    """The master's controller stops watching for samples; the slave's still does."""
+    master, m_ctrl = Fake(finite=True, ns='/master'), Fake(ns='/master')
+    slave, s_ctrl = Fake(finite=True, ns='/slave'), Fake(ns='/slave')
+    _end_rule([master, m_ctrl, slave, s_ctrl])
+    master.finish()
+    assert m_ctrl.run_ended and not s_ctrl.run_ended
+    failed, ctrl = Fake(finite=True, ns='/a'), Fake(ns='/a')
+    _end_rule([failed, ctrl])
+    failed.finish(1)
+    assert not ctrl.run_ended          # a failure is not the run's planned end

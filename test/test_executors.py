@@ -36,11 +36,23 @@ def test_serial_and_process_executors_agree():
 
 @pytest.fixture(scope='module')
 def dask_client():
-    """Start a local Dask cluster (threads, in this process); skip without dask."""
+    """
+    Start a local Dask scheduler with two worker processes (not threads of the test).
+
+    The test environment installs the dask extra (requirements-dev.txt), so this runs on
+    every CI run.  The jobs of this module go to the workers by value (they cannot
+    import the test module); the package's own job functions go by reference.
+    """
+    import sys
+
+    import cloudpickle
     distributed = pytest.importorskip('distributed', reason='dask.distributed not installed')
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                       dashboard_address=None)
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=40)
     client = distributed.Client(cluster)
+    pids = client.run(lambda: __import__('os').getpid())
+    assert len(pids) == 2 and __import__('os').getpid() not in pids.values()
     yield client
     client.close()
     cluster.close()

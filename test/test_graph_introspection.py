@@ -1,11 +1,13 @@
 """
-The running graph as `ros2 node list`, `ros2 topic list -t` and `ros2 param list` show it.
+The running graph as the ros2 CLI shows it: nodes, topics, services, parameters.
 
-Starts the single loop (realtime, separate processes, own domain id) and lists it
-through rclpy's graph API from a helper node (get_node_names_and_namespaces,
-get_topic_names_and_types, and each node's list_parameters service); the names and
-types must be those of docs/GRAPH.md, which is generated from the same tables
-(checked up to date here too).
+Starts the single loop (realtime, own domain id; the default composition: the loop
+and the recorder in one process, every message handed over) and lists it through
+rclpy's graph API from a helper node (get_node_names_and_namespaces,
+get_topic_names_and_types, get_service_names_and_types_by_node, and each node's
+list_parameters service); the names and types must be those of docs/GRAPH.md, which is
+generated from the same tables (checked up to date here too): a composed process shows
+the same graph as one process per node.
 """
 
 from pathlib import Path
@@ -59,6 +61,10 @@ def _list_graph(domain_id, timeout=90.0):
             topics = dict(node.get_topic_names_and_types())
             if set(NODES) <= names and set(_expected_topics()) <= set(topics):
                 break
+        services = {}
+        for fqn in NODES:
+            ns, _, name = fqn.rpartition('/')
+            services[fqn] = dict(node.get_service_names_and_types_by_node(name, ns or '/'))
         params = {}
         for fqn in NODES:
             client = AsyncParameterClient(node, fqn)
@@ -67,7 +73,7 @@ def _list_graph(domain_id, timeout=90.0):
             ex.spin_until_future_complete(future, timeout_sec=30.0)
             params[fqn] = sorted(future.result().result.names)
         node.destroy_node()
-        return names, topics, params
+        return names, topics, params, services
     finally:
         rclpy.try_shutdown(context=ctx)
 
@@ -75,7 +81,7 @@ def _list_graph(domain_id, timeout=90.0):
 def test_running_graph_matches_graph_md(tmp_path):
     args = ['--clock', 'realtime', '--duration', '40', '--bag', str(tmp_path / 'bag')]
     with GraphRun(REPO, 'position_loop.sh', args) as run:
-        names, topics, params = _list_graph(run.domain_id)
+        names, topics, params, services = _list_graph(run.domain_id)
     # `ros2 node list`
     assert set(NODES) <= names, sorted(names)
     # `ros2 topic list -t`
@@ -87,3 +93,7 @@ def test_running_graph_matches_graph_md(tmp_path):
     # `ros2 param list <node>`
     for fqn, kind in NODES.items():
         assert params[fqn] == spec.node_param_names(kind), fqn
+    # `ros2 service list -t`: every node's services, named and typed as GRAPH.md says
+    for fqn, kind in NODES.items():
+        want = {s.name.replace('~', fqn): [s.type] for s in spec.node_services(kind)}
+        assert services[fqn] == want, (fqn, sorted(services[fqn]), sorted(want))

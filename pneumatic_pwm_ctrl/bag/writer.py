@@ -122,11 +122,14 @@ class BagWriter:
     stored as custom_data[PARAMETERS_KEY] (JSON) and as ``parameters.yaml``
     ({node: {ros__parameters: {...}}}, usable with --params-file). See the
     module docstring for what survives a crash; flush_period_s=None disables
-    automatic flushes (call flush() yourself).
+    automatic flushes (call flush() yourself).  ``metadata_period_s``: a flush
+    rewrites the provisional metadata.yaml at most this often (the MCAP data is
+    flushed every time; a crashed bag is read from the MCAP itself).
     """
 
     def __init__(self, path: str | os.PathLike[str], parameters: dict | None = None, *,
                  flush_period_s: float | None = 1.0, fsync: bool = False,
+                 metadata_period_s: float = 0.0,
                  qos_depth: int = 10) -> None:
         """Prepare the writer; the bag directory is created by open()."""
         self.path = Path(path)
@@ -140,6 +143,8 @@ class BagWriter:
         self._connections: dict[str, Any] = {}
         self._last_flush = 0.0
         self._meta_count = -1
+        self._last_meta = 0.0
+        self.metadata_period_s = metadata_period_s
         self._closed = False
         self._lock = threading.RLock()
 
@@ -349,10 +354,13 @@ class BagWriter:
             if self.fsync:
                 os.fsync(storage.bio.fileno())
             count = sum(self._writer.counts.values())
-            if count != self._meta_count:
+            now = time.monotonic()
+            if count != self._meta_count and (
+                    self._meta_count < 0 or now - self._last_meta >= self.metadata_period_s):
                 _write_atomic(self.path / 'metadata.yaml', _dump_yaml(self._metadata()))
                 self._meta_count = count
-            self._last_flush = time.monotonic()
+                self._last_meta = now
+            self._last_flush = now
 
     def _metadata(self) -> dict:
         """Return the metadata.yaml content for what has been written so far."""

@@ -25,6 +25,10 @@ Param.__new__.__defaults__ = (False, None, None)
 Topic = namedtuple('Topic', 'name type direction rate when')
 Topic.__new__.__defaults__ = ('always',)
 
+#: A service of a node: relative or private name, type, what it does, when it exists.
+Service = namedtuple('Service', 'name type desc when')
+Service.__new__.__defaults__ = ('always',)
+
 CLOCK_MODES = ('lockstep', 'realtime')
 #: The position_controller's laws: core.position.POSITION_LAWS (not imported: plant
 #: processes read this table too; test/test_excitation.py keeps the two equal).
@@ -53,6 +57,9 @@ DIAG = 'diagnostic_msgs/msg/DiagnosticArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 PEV = 'rcl_interfaces/msg/ParameterEvent'
 SAMPLE = 'every sample (500 Hz)'
+STRING = 'std_msgs/msg/String'
+DESCRIPTION = ('once, transient local, and on a rig.* change (URDF of the actuator, '
+               'core/description.py)')
 #: The controllers' flag of the simulated stack (core.loop sets it for its loops).
 SIMULATED_PLANT = Param('simulated_plant', False,
                         "the loop's plant is plant_sim (set by pneumatic_graph and the "
@@ -106,6 +113,7 @@ NODES = {
             Topic('pressure_p', FP, 'pub', SAMPLE),
             Topic('pressure_n', FP, 'pub', SAMPLE),
             Topic('load_cell', WS, 'pub', SAMPLE),
+            Topic('robot_description', 'std_msgs/msg/String', 'pub', DESCRIPTION),
             Topic('valve_command', U8, 'sub', SAMPLE),
             Topic('external_force', WS, 'sub', SAMPLE),
             Topic('/clock', CLOCK, 'pub', SAMPLE, 'lockstep, clock owner'),
@@ -319,6 +327,7 @@ NODES = {
             Topic('pressure_p', FP, 'pub', SAMPLE),
             Topic('pressure_n', FP, 'pub', SAMPLE),
             Topic('load_cell', WS, 'pub', SAMPLE),
+            Topic('robot_description', 'std_msgs/msg/String', 'pub', DESCRIPTION),
             Topic('/clock', CLOCK, 'sub', SAMPLE, 'lockstep, sample_clock auto'),
             TRANSITION_TOPIC,
             DIAG_TOPIC,
@@ -334,9 +343,13 @@ ACTUATOR_TOPICS = {
     'joint_states': JS, 'pressure_p': FP, 'pressure_n': FP, 'load_cell': WS,
     'external_force': WS, 'reference': JT, 'force_reference': WS, 'duty_cycle': F64,
     'valve_command': U8, 'controller_state': F64, 'lockstep_ready': CLOCK,
+    'robot_description': STRING,
 }
 #: Topics without a header: the recorder stamps the n-th message with sample n in lockstep.
 UNSTAMPED = ('duty_cycle', 'valve_command', 'controller_state')
+#: Latched topics of an actuator (transient local, depth 1, published once and on a
+#: change): the recorder takes their history and stamps them with the run's clock.
+LATCHED = ('robot_description',)
 
 
 def group_params(group):
@@ -349,6 +362,52 @@ def group_params(group):
     live = set(cls.live_fields())
     for name, default, unit, lo, hi, desc, source, _ in cls.describe():
         yield (f'{group}.{name}', default, unit, lo, hi, desc, source, name not in live)
+
+
+#: Every rclpy node's parameter services (``ros2 param``) and type description service.
+NODE_SERVICES = [
+    Service(f'~/{name}', f'rcl_interfaces/srv/{srv}', desc) for name, srv, desc in (
+        ('describe_parameters', 'DescribeParameters', 'ros2 param describe'),
+        ('get_parameter_types', 'GetParameterTypes', 'parameter types'),
+        ('get_parameters', 'GetParameters', 'ros2 param get'),
+        ('list_parameters', 'ListParameters', 'ros2 param list'),
+        ('set_parameters', 'SetParameters', 'ros2 param set (fields marked live)'),
+        ('set_parameters_atomically', 'SetParametersAtomically', 'several at once'))
+] + [Service('~/get_type_description', 'type_description_interfaces/srv/GetTypeDescription',
+             'the message types of its topics (start_type_description_service)')]
+#: A lifecycle node's services (``ros2 lifecycle``).
+LIFECYCLE_SERVICES = [
+    Service(f'~/{name}', f'lifecycle_msgs/srv/{srv}', desc) for name, srv, desc in (
+        ('change_state', 'ChangeState', 'ros2 lifecycle set NODE activate|deactivate|...: '
+                                        'activate arms the valve side'),
+        ('get_state', 'GetState', 'ros2 lifecycle get NODE'),
+        ('get_available_states', 'GetAvailableStates', 'the states'),
+        ('get_available_transitions', 'GetAvailableTransitions', 'the transitions from now'),
+        ('get_transition_graph', 'GetAvailableTransitions', 'every transition'))
+]
+TRIGGER = 'std_srvs/srv/Trigger'
+#: The valve side's emergency stop (nodes/arming_node.py).
+ARMING_SERVICES = [
+    Service('~/emergency_stop', TRIGGER, 'latch M1 (every valve closed) and deactivate'),
+    Service('~/clear_emergency_stop', TRIGGER, 'release the latch into inactive: the valves '
+                                               'stay closed until activate'),
+]
+#: A controller's release of a latched soft limit (nodes/controller_base.py).
+CLEAR_FAULT = Service('~/clear_fault', TRIGGER,
+                      'release a latched soft limit once the piston is inside the window again')
+#: The node kinds' own services, besides NODE_SERVICES.
+SERVICES = {
+    'plant_sim': LIFECYCLE_SERVICES + ARMING_SERVICES,
+    'valve_driver': LIFECYCLE_SERVICES + ARMING_SERVICES,
+    'sensor_driver': LIFECYCLE_SERVICES,
+    'position_controller': [CLEAR_FAULT],
+    'force_controller': [CLEAR_FAULT],
+}
+
+
+def node_services(node):
+    """Return every Service a node of kind ``node`` offers (``ros2 service list``)."""
+    return NODE_SERVICES + SERVICES.get(node, [])
 
 
 def node_param_names(node):

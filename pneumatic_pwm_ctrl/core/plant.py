@@ -382,3 +382,8 @@ def warm_up():
         plant = PneumaticPlant()
         plant.command(0.0, (1, 0, 0, 1))
         plant.advance(0.004, 0.0)
+        # The kernels a sample's measurement calls (the load cell: wall force and, with
+        # a coupled mass, the acceleration), each loaded now and not in sample 0.
+        plant.measure()
+        x = plant.x
+        derivatives(x[0], x[1], x[2], x[3], plant._effective, plant._p, 0.0)

@@ -72,8 +72,12 @@ def build_parser():
     common.add_argument('--respawn', action='store_true',
                         help='start a process that exits during the run (not a plant, not '
                              'the recorder) again, at most 5 times')
-    common.add_argument('--rt-priority', type=int, metavar='N',
-                        help='SCHED_FIFO priority of the loop processes (1-99)')
+    common.add_argument('--rt-priority', default='auto', metavar='N|auto|off',
+                        help="SCHED_FIFO priority (1-99) of each loop process's loop thread "
+                             '(the sample clock, laws and hand-over; nothing else of the '
+                             "process); 'auto' (default): 50 with --clock realtime when the "
+                             'OS allows it (root or CAP_SYS_NICE; else the run goes on at '
+                             'normal priority, logged), none in lockstep')
     common.add_argument('--cpus', metavar='LIST', help='CPU affinity of the loop processes')
     common.add_argument('--mlock', action='store_true', help="lock the loop processes' memory")
     common.add_argument('--cpu-dma-latency', default='auto', metavar='US|off',
@@ -97,6 +101,8 @@ def build_parser():
                              'ROS_STATIC_PEERS with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, '
                              'and FASTDDS_BUILTIN_TRANSPORTS=UDPv4 (no shared memory), unless '
                              'already set in the environment')
+    common.add_argument('--quiet', action='store_true',
+                        help='no progress line (it is shown only on a terminal anyway)')
     common.add_argument('--print', action='store_true', dest='dry_run',
                         help='print the params file and the command lines, start nothing')
     loop = sub.add_parser('loop', parents=[common], help='the single position loop')
@@ -145,10 +151,25 @@ def network_env(env, peers):
     return env
 
 
+#: The loop thread's SCHED_FIFO priority of a realtime run unless asked (--rt-priority).
+REALTIME_PRIORITY = 50
+
+
+def _rt_priority(args):
+    """Return the SCHED_FIFO priority of the loop threads (None: normal scheduling)."""
+    value = args.rt_priority
+    if value == 'auto':
+        return REALTIME_PRIORITY if args.clock == 'realtime' else None
+    if value == 'off':
+        return None
+    return int(value)
+
+
 def _process_options(args):
     out = []
-    if args.rt_priority:
-        out += ['--rt-priority', str(args.rt_priority)]
+    priority = _rt_priority(args)
+    if priority:
+        out += ['--rt-priority', str(priority)]
     if args.cpus:
         out += ['--cpus', args.cpus]
     if args.mlock:
@@ -166,6 +187,10 @@ def _process_options(args):
 def _check(args):
     from ..core.params import ParameterError
     from ..core.scenarios import load_scenario, read_param_yaml
+    if args.rt_priority not in ('auto', 'off') and not (
+            args.rt_priority.isdigit() and 1 <= int(args.rt_priority) <= 99):
+        raise ParameterError(f'--rt-priority must be auto, off or 1..99, got '
+                             f'{args.rt_priority!r}')
     if args.cpu_dma_latency not in ('auto', 'off') and not (
             args.cpu_dma_latency.isdigit() and int(args.cpu_dma_latency) <= 10 ** 6):
         raise ParameterError(f'--cpu-dma-latency must be auto, off or 0..1000000 us, got '
@@ -261,6 +286,8 @@ def main(argv=None):
     sup = Supervisor(procs, logdir, env, args.respawn,
                      plant_grace=5.0 if args.clock == 'lockstep' else 15.0)
     summarizer = _start_summary(env) if records else None
+    monitor = None if args.quiet else _start_monitor(env, duration or _scenario_duration(loop),
+                                                     args.clock)
     stopped = []
 
     def _on_signal(signum, frame):
@@ -278,6 +305,7 @@ def main(argv=None):
         sup.stop()
         code = 130
     finally:
+        _stop_monitor(monitor)
         for s, h in old.items():
             signal.signal(s, h)
     if not records:
@@ -285,6 +313,42 @@ def main(argv=None):
                 f'{plan.recorder_side(loop)} side, which records the bag')
         return code
     return _summary(bag, code, summarizer)
+
+
+def _scenario_duration(loop):
+    from ..core.scenarios import load_scenario
+    try:
+        return load_scenario(loop.scenario).duration
+    except (ValueError, OSError):
+        return 0.0
+
+
+def _start_monitor(env, duration, clock):
+    """
+    Start the progress line (launcher/monitor.py) when stderr is a terminal; else None.
+
+    It reads the plants' /diagnostics: simulated time, real-time factor, the loop's
+    health, once a second.
+    """
+    import subprocess
+    if not sys.stderr.isatty():
+        return None
+    try:
+        return subprocess.Popen([sys.executable, '-m', 'pneumatic_pwm_ctrl.launcher.monitor',
+                                 '--duration', str(duration), '--clock', clock],
+                                stdin=subprocess.PIPE, env=env)
+    except OSError:
+        return None
+
+
+def _stop_monitor(monitor):
+    if monitor is None:
+        return
+    try:
+        monitor.stdin.close()
+        monitor.wait(timeout=3.0)
+    except Exception:  # noqa: B902 - the line is cosmetic; never block the run's end
+        monitor.kill()
 
 
 def _start_summary(env):

@@ -65,6 +65,7 @@ import time
 from rclpy.node import Node
 
 from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp
+from .description import latched_qos
 from .params import NodeParams
 from .sample_path import bus as sample_bus
 from ..bag.writer import BagError, BagWriter
@@ -155,7 +156,7 @@ class BagRecorder(NodeBase, Node):
         mode = self.p['clock_mode']
         self.lockstep = mode == 'lockstep'
         self.clock = SampleTime(self.p.groups['sampling'].period, self.lockstep)
-        self.bag = BagWriter(path, {}, flush_period_s=FLUSH_PERIOD)
+        self.bag = BagWriter(path, {}, flush_period_s=FLUSH_PERIOD, metadata_period_s=2.0)
         self.bag.open()
         self.queue = deque()
         self._writer_stop = threading.Event()
@@ -166,9 +167,12 @@ class BagRecorder(NodeBase, Node):
                            self.p['namespaces'].split(',') if ns.strip()]
         qos = data_qos(mode)
         topics = {}
+        latched = set()
         for ns in self.namespaces:
             for name, msgtype in graph_spec.ACTUATOR_TOPICS.items():
                 topics[f'{ns}/{name}'] = (msgtype, name in graph_spec.UNSTAMPED)
+                if name in graph_spec.LATCHED:
+                    latched.add(f'{ns}/{name}')
         topics['/clock'] = (graph_spec.CLOCK, False)
         topics['/diagnostics'] = (graph_spec.DIAG, False)
         topics['/parameter_events'] = (graph_spec.PEV, False)
@@ -180,10 +184,11 @@ class BagRecorder(NodeBase, Node):
         for topic, (msgtype, unstamped) in topics.items():
             self.counts[topic] = 0
             raw_cb, local_cb = self._make_callbacks(topic, msgtype, unstamped,
-                                                    topic in META_TOPICS)
+                                                    topic in META_TOPICS, topic in latched)
             meta = topic in META_TOPICS
             self.subs[topic] = self.sample_subscription(
-                message_class(msgtype), topic, raw_cb, meta_qos if meta else qos,
+                message_class(msgtype), topic, raw_cb,
+                latched_qos() if topic in latched else meta_qos if meta else qos,
                 shared=meta, raw=True, local_callback=local_cb,
                 on_outside=self._make_outside(topic, msgtype))
         self.sample_subscription(ParameterEvent, '/parameter_events', self._on_param_event,
@@ -228,12 +233,14 @@ class BagRecorder(NodeBase, Node):
         from rclpy.clock import Clock, ClockType
         return Clock(clock_type=ClockType.STEADY_TIME)
 
-    def _make_callbacks(self, topic, msgtype, unstamped, meta):
+    def _make_callbacks(self, topic, msgtype, unstamped, meta, latched=False):
         """
         Return (raw DDS callback, hand-over callback) of one recorded topic.
 
         Both stamp the message as the module docstring says and queue it for the
         writer thread: raw bytes as they are, a handed-over message as a snapshot.
+        A latched topic (the robot description: no header, published once) gets the
+        run's clock when it arrives.
         """
         queue = self.queue
         counts = self.counts
@@ -247,12 +254,14 @@ class BagRecorder(NodeBase, Node):
         c = None
         stamped_snapshot = False
         latest = self.latest
-        track = lockstep and not meta
+        track = lockstep and not meta and not latched
         every = PROGRESS_EVERY * dt_ns
 
         def stamp(n, t_ns):
             if not lockstep:
                 return clock.now().nanoseconds
+            if latched:
+                return run_clock[0]
             if unstamped:
                 return n * dt_ns
             now = run_clock[0]
@@ -280,7 +289,7 @@ class BagRecorder(NodeBase, Node):
         def raw(data):
             n = counts[topic]
             counts[topic] = n + 1
-            t_ns = None if (unstamped or not lockstep) else header_stamp_ns(data)
+            t_ns = None if (unstamped or latched or not lockstep) else header_stamp_ns(data)
             t_ns = stamp(n, t_ns)
             put((topic, msgtype, t_ns, None, data))
             if track:
@@ -298,7 +307,7 @@ class BagRecorder(NodeBase, Node):
             n = counts[topic]
             counts[topic] = n + 1
             t_ns = None
-            if lockstep and not unstamped:
+            if lockstep and not unstamped and not latched:
                 if stamped_snapshot:
                     sec, nsec = snap[0], snap[1]
                     t_ns = sec * NS_PER_S + nsec if sec >= 0 and nsec < NS_PER_S else None

@@ -235,6 +235,10 @@ class NodeBase:
         out.update(path.outside_report(self))
         return out
 
+    #: Set when the run ended as planned in this node's namespace (a plant of the same
+    #: process finished its duration): the sample watchdogs stand down (common._end_rule).
+    run_ended = False
+
     def setup_common(self, hardware_id=''):
         """Create the diagnostics publisher and its timer (every DIAG_PERIOD s)."""
         from diagnostic_msgs.msg import DiagnosticArray
@@ -644,6 +648,13 @@ def _end_rule(nodes):
     recorders = [n for n in hosted if getattr(n, 'records_run', False)]
 
     def _check(node):
+        if getattr(node, 'finite_run', False) and not getattr(node, 'exit_code', 0):
+            # A plant that ended its run as planned: its side stops watching for
+            # samples (no watchdog may mistake the end for a fault).
+            ns = _namespace(node)
+            for other in hosted:
+                if other is not node and _namespace(other) == ns:
+                    other.run_ended = True
         if stop.done():
             return
         if node in recorders:
@@ -664,6 +675,11 @@ def _end_rule(nodes):
     return stop, retiring
 
 
+def _namespace(node):
+    get = getattr(node, 'get_namespace', None)
+    return get() if get is not None else None
+
+
 def _retire(executor, nodes, node):
     """Take a finished node out of a running process; return its exit code."""
     for other in nodes:
@@ -672,6 +688,9 @@ def _retire(executor, nodes, node):
             leaving(node)
     executor.remove_node(node)
     nodes.remove(node)
+    path = sample_bus.current()
+    if path is not None:
+        path.forget(node)
     closer = getattr(node, 'close', None)
     if closer is not None:
         closer()

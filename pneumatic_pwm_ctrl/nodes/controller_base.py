@@ -155,7 +155,7 @@ class ControllerNode(NodeBase, Node):
     def _watchdog_check(self):
         now = time.monotonic()
         wd = self.watchdog
-        if wd.last is None or not wd.expired(now):
+        if wd.last is None or not wd.expired(now) or self.run_ended:
             return
         if 'no_sensor_data' in self.faults:
             return

@@ -38,6 +38,7 @@ from .arming_node import ArmingNode
 from .command_guard import CommandSourceGuard
 from .common import (check_valves, data_qos, LockstepSlices, NodeBase, run_node,
                      SampleTime, set_stamp, stamp_to_ns, unchecked)
+from .description import DescriptionPublisher
 from .params import NodeParams
 from .startup import StartupGate
 from ..core.arming import Arming
@@ -151,6 +152,7 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         self.m_pn = unchecked(FluidPressure(variance=var))
         self.m_lc = unchecked(WrenchStamped())
         self.m_clock = unchecked(Clock())
+        self.description = DescriptionPublisher(self, self.block.groups['rig'])
         if self.lockstep:
             if self.p['clock_owner']:
                 self.pub_clock = self.sample_publisher(Clock, '/clock', qos)
@@ -164,6 +166,8 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
 
     def _on_params(self, changes):
         self.block.set_params(changes)
+        if 'rig' in changes:
+            self.description.publish(changes['rig'])
         if 'plant' in changes:
             self.m_pp.variance = self.m_pn.variance = changes['plant'].pressure_noise ** 2
 
@@ -329,7 +333,7 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         self._k = k0 + steps
         if self.n_total is not None and self._k >= self.n_total:
             self.cancel_sample_timer(self._tick_handle)
-            self.finish()
+            self.on_loop(self.finish)       # after the cycle: no sample waits for it
             return
         self._stamp_and_publish(now)
 

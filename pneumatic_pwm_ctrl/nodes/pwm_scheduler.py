@@ -92,7 +92,7 @@ class PwmSchedulerNode(NodeBase, Node):
 
     def _watchdog_check(self):
         wd = self.watchdog
-        if wd.last is None or not wd.expired(time.monotonic()):
+        if wd.last is None or not wd.expired(time.monotonic()) or self.run_ended:
             return
         if self._restart:
             return

@@ -39,6 +39,7 @@ from rclpy.lifecycle import LifecycleNode
 
 from .common import (data_qos, NodeBase, run_node, SampleTime, set_stamp, stamp_to_ns,
                      unchecked)
+from .description import DescriptionPublisher
 from .params import NodeParams
 from ..core.arming import Arming
 from ..core.assembly import model_rig
@@ -81,6 +82,7 @@ class SensorDriver(NodeBase, LifecycleNode):
         self.m_pn = unchecked(FluidPressure(variance=sensors.pressure_n_noise ** 2))
         self.m_lc = unchecked(WrenchStamped())
         self._msgs = (self.m_pp, self.m_pn, self.m_lc, self.m_js)
+        self.description = DescriptionPublisher(self, self.p.groups['rig'])
         self.counters.update(withheld_samples=0, no_new_scan=0, late_ticks=0,
                              inactive_samples=0)
         self.last_good = None
@@ -207,6 +209,8 @@ class SensorDriver(NodeBase, LifecycleNode):
             self.m_pn.variance = new.pressure_n_noise ** 2
         if 'rig' in changes or 'model' in changes:
             self.front.model.set_params(model_rig(self.p.groups))
+        if 'rig' in changes:
+            self.description.publish(changes['rig'])
         self.arming.set_params(changes.get('rig'), changes.get('arming'))
 
     def diagnostic_values(self):

@@ -141,7 +141,7 @@ class SamplePath:
         made = []
         events = PublisherEventCallbacks(matched=lambda info: made and made[0]._matched(info))
         pub = node.create_publisher(msg_type, topic, qos, event_callbacks=events)
-        made.append(IntraPublisher(self, pub, msg_type, latched))
+        made.append(IntraPublisher(self, pub, msg_type, latched, node))
         return made[0]
 
     def adopt(self, node):
@@ -151,13 +151,23 @@ class SamplePath:
         from rcl_interfaces.msg import ParameterEvent
         pub = getattr(node, '_parameter_event_publisher', None)
         if pub is not None and not isinstance(pub, IntraPublisher):
-            node._parameter_event_publisher = IntraPublisher(self, pub, ParameterEvent)
+            node._parameter_event_publisher = IntraPublisher(self, pub, ParameterEvent,
+                                                             node=node)
 
     def refresh_counts(self):
         """Re-read every publisher's count of subscribers in other processes."""
         for r in list(self.routes.values()):
             for p in list(r.publishers):
-                p.external = p.pub.get_subscription_count()
+                try:
+                    p.external = p.pub.get_subscription_count()
+                except Exception:  # noqa: B902 - InvalidHandle: its node was just destroyed
+                    p.external = 0
+
+    def forget(self, node):
+        """Drop a node's endpoints from the routes (it is retired before the end)."""
+        for r in self.routes.values():
+            r.publishers = [p for p in r.publishers if p.node is not node]
+            r.subscriptions = [s for s in r.subscriptions if s.node is not node]
 
     def subscription(self, node, msg_type, topic, callback, qos, outside='refuse',
                      raw=False, local_callback=None, on_outside=None, **kwargs):
@@ -212,8 +222,9 @@ class SamplePath:
 class IntraPublisher:
     """A publisher whose local subscribers get the message by hand-over."""
 
-    def __init__(self, path, pub, msg_type, latched=False):
+    def __init__(self, path, pub, msg_type, latched=False, node=None):
         self.path = path
+        self.node = node
         self.external = pub.get_subscription_count()   # subscriptions in other processes
         self.pub = pub
         self.topic_name = pub.topic_name
@@ -279,6 +290,7 @@ class IntraSubscription:
     def __init__(self, path, node, msg_type, topic, callback, qos, outside, raw,
                  local_callback, on_outside, kwargs):
         self.path = path
+        self.node = node
         self.callback = callback
         self.on_outside = on_outside
         self.local = local_callback or callback
