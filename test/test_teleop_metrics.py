@@ -69,15 +69,15 @@ def _pair(n=5000):
     vm[1::2, 0] = 1                        # valve 1 of the master toggles every sample
     vs = np.zeros((n, 4), dtype=np.uint8)
     vs[n // 2:, 2] = 1                     # slave valve 3 opens once
-    return t, {'y_true': ym, 'force': f_h, 'valves': vm}, \
-        {'y_true': ys, 'force': f_env, 'valves': vs}, wall
+    return t, {'y': ym, 'force': f_h, 'valves': vm}, \
+        {'y': ys, 'force': f_env, 'valves': vs}, wall
 
 
 def test_teleop_metrics_closed_forms():
     """Known pair: 1 mm offset, 0.5 N force error, contact share, switch counts."""
     t, m, s, wall = _pair()
     out = teleop_metrics(t, m, s, wall)
-    contact = s['y_true'] > wall
+    contact = s['y'] > wall
     assert out['position_rms_mm'] == pytest.approx(1.0)
     assert out['position_rms_free_mm'] == pytest.approx(1.0)
     assert out['position_rms_contact_mm'] == pytest.approx(1.0)
@@ -92,12 +92,19 @@ def test_teleop_metrics_closed_forms():
     assert 'rms_percent' not in out
 
 
-def test_teleop_metrics_use_the_measured_position_without_y_true():
-    """A bag has only y: the metrics use it."""
+def test_the_measured_position_makes_the_metrics_and_the_truth_makes_true_keys():
+    """One name, one meaning: ``y`` (what a bag holds) always; the truth as ``true_*``."""
+    from pneumatic_pwm_ctrl.core.metrics import TELEOP_POSITION_KEYS, teleop_truth_metrics
     t, m, s, wall = _pair()
-    m2 = {'y': m['y_true'], 'force': m['force'], 'valves': m['valves']}
-    s2 = {'y': s['y_true'], 'force': s['force'], 'valves': s['valves']}
-    assert teleop_metrics(t, m2, s2, wall) == teleop_metrics(t, m, s, wall)
+    noisy = {k: dict(v, y_true=v['y'], y=v['y'] + 2e-3) for k, v in (('m', m), ('s', s))}
+    out = teleop_metrics(t, noisy['m'], noisy['s'], wall)
+    assert out == teleop_metrics(t, dict(m, y=m['y'] + 2e-3), dict(s, y=s['y'] + 2e-3), wall)
+    truth = teleop_truth_metrics(t, noisy['m'], noisy['s'], wall)
+    assert sorted(truth) == sorted(f'true_{k}' for k in TELEOP_POSITION_KEYS)
+    plain = teleop_metrics(t, m, s, wall)
+    assert all(truth[f'true_{k}'] == plain[k] for k in TELEOP_POSITION_KEYS)
+    # the +2 mm on both sides moves the contact share, so the contact RMS differ
+    assert out['contact_fraction'] != truth['true_contact_fraction']
 
 
 def test_switch_rate_of_a_valve_toggling_every_sample():

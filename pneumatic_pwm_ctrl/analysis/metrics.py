@@ -127,10 +127,12 @@ def teleop_metrics(view, true=True):
     if m.n < 2 or m.force is None or s.force is None or m.valves is None or s.valves is None:
         return out
     n = min(m.n, s.n, len(m.valves), len(s.valves))
-    pair = cm.teleop_metrics(m.t[:n], {'y_true': m.position(true)[:n], 'force': m.force[:n],
-                                       'valves': m.valves[:n]},
-                             {'y_true': s.position(true)[:n], 'force': s.force[:n],
-                              'valves': s.valves[:n]}, view.wall_position)
+    ma = {'y': m.y[:n], 'force': m.force[:n], 'valves': m.valves[:n]}
+    sa = {'y': s.y[:n], 'force': s.force[:n], 'valves': s.valves[:n]}
+    pair = cm.teleop_metrics(m.t[:n], ma, sa, view.wall_position)
+    if true and m.y_true is not None and s.y_true is not None:
+        ma['y_true'], sa['y_true'] = m.y_true[:n], s.y_true[:n]
+        pair.update(cm.teleop_truth_metrics(m.t[:n], ma, sa, view.wall_position))
     out.update({k: clean(v) for k, v in pair.items()})
     return out
 

@@ -118,7 +118,8 @@ def report_dict(view):
     sim, wall = out.get('simulated_s'), out.get('wall_s')
     out.update(
         scenario=view.scenario or None, controller=view.controller or None,
-        seed=clean(view.seed), interrupted=view.interrupted, bag=view.source,
+        seed=clean(view.seed), seeds=dict(view.seeds) or None,
+        interrupted=view.interrupted, bag=view.source,
         real_time_factor=clean(sim / wall) if sim and wall else None,
         kind=view.kind, truncated=view.truncated,
         truncation=view.message if view.truncated else None,

@@ -99,6 +99,7 @@ class RunView:
     scenario: str = ''
     controller: str = ''
     seed: object = None
+    seeds: dict = field(default_factory=dict)    # {actuator: its plant's noise seed}
     truncated: bool = False
     message: str = ''
     interrupted: bool = False
@@ -138,6 +139,36 @@ def flat_parameters(parameters):
             flat.setdefault(k, v)
             flat.setdefault(f'{node}.{k}', v)
     return flat
+
+
+def run_seeds(parameters):
+    """
+    Return (the run's seed, {actuator: its plant's sensor-noise seed}) of a bag.
+
+    A graph bag holds each plant_sim's ``seed`` (the pair: master N, slave N + 1); the
+    run's seed is the clock owner's (the master's, the loop's only plant).  An offline
+    bag holds the run's ``seed`` and each plant's as ``plant_seed.<actuator>``.
+    """
+    plants, run, owner = {}, None, None
+    for node, values in (parameters or {}).items():
+        if not isinstance(values, dict):
+            continue
+        if node.endswith('/plant_sim') and 'seed' in values:
+            side = node.rsplit('/', 2)[-2] or node
+            plants[side] = values['seed']
+            if values.get('clock_owner'):
+                owner = values['seed']
+        if 'seed' in values and not node.endswith('/plant_sim') and run is None \
+                and not node.endswith('/rig_clock'):
+            run = values['seed']
+        for k, v in values.items():
+            if k.startswith('plant_seed.'):
+                plants[k.split('.', 1)[1]] = v
+    if owner is not None:
+        run = owner
+    elif run is None and plants:
+        run = plants.get('master', plants.get('actuator', next(iter(plants.values()))))
+    return run, plants
 
 
 def scenario_amplitude(flat, ref_y):
@@ -251,10 +282,12 @@ def from_bag(path):
     # offline bags store 'controller'; a recorded graph the position law as 'law'
     controller = flat.get('controller', flat.get('/actuator/position_controller.law',
                                                  flat.get('/slave/position_controller.law', '')))
+    seed, seeds = run_seeds(bag.parameters)
     view = RunView(str(path), kind, acts, flat, scenario=str(flat.get('scenario', '')),
-                   controller=str(controller), seed=flat.get('seed'),
+                   controller=str(controller), seed=seed,
                    truncated=bag.truncated, message=bag.message,
                    interrupted=bool(flat.get('interrupted', False)))
+    view.seeds = seeds
     if isinstance(flat.get('wall_s'), (int, float)):
         view.wall_s = float(flat['wall_s'])
     wp = flat.get('slave_plant.wall_position', flat.get('/slave/plant_sim.plant.wall_position'))
@@ -298,6 +331,7 @@ def from_result(result, scenario=None):
     flat = {f'{g}.{k}': v for g, vals in result.params.items() for k, v in vals.items()}
     view = RunView(f'run {result.scenario} {result.controller}', kind, acts, flat,
                    result.scenario, result.controller, result.seed,
+                   seeds=dict(result.plant_seeds),
                    interrupted=result.interrupted, wall_s=result.wall_s)
     if 'slave_plant.wall_position' in flat:
         view.wall_position = float(flat['slave_plant.wall_position'])

@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 
-from .runview import flat_parameters, scenario_amplitude
+from .runview import flat_parameters, run_seeds, scenario_amplitude
 from ..bag import reader
 from ..core.metrics import (control_result, position_metrics, SAFE_STATE_KEYS,
                             SAFE_STATE_LIMIT_PERCENT, safe_state_metrics, teleop_metrics)
@@ -78,7 +78,8 @@ def summarize(path, figure=None):
         if 'sampling.period' in values:
             dt = values['sampling.period']
             break
-    out = {'bag': str(path), 'truncated': bag.truncated}
+    seed, seeds = run_seeds(bag.parameters)
+    out = {'bag': str(path), 'truncated': bag.truncated, 'seed': seed, 'seeds': seeds}
     if '/master/joint_states' in bag.topics and '/slave/joint_states' in bag.topics:
         nm, m = _actuator(bag, '/master')
         ns_, s = _actuator(bag, '/slave')

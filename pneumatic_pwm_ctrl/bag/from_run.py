@@ -39,6 +39,7 @@ def write_run_bag(path, result, extra_parameters=None):
     params = {'pneumatic_experiment': {
         'scenario': result.scenario, 'controller': result.controller, 'seed': result.seed,
         'interrupted': result.interrupted, 'wall_s': result.wall_s,
+        **{f'plant_seed.{side}': seed for side, seed in result.plant_seeds.items()},
         **{f'{g}.{k}': v for g, vals in result.params.items() for k, v in vals.items()},
         **(extra_parameters or {})}}
     t_ns = (result.t * 1e9).round().astype('int64')

@@ -20,7 +20,8 @@ import numpy as np
 from . import assembly
 from .graph import FLOW, PLANT_INPUTS, resolve, signal
 from .loop import loop_for
-from .metrics import control_result, position_metrics, safe_state_metrics, teleop_metrics
+from .metrics import (control_result, position_metrics, safe_state_metrics, teleop_metrics,
+                      teleop_truth_metrics)
 from .scenarios import GROUPS as SCENARIO_GROUPS
 
 ACTUATOR_FIELDS = ('y', 'y_true', 'v_true', 'p_p', 'p_n', 'force', 'tau',
@@ -81,6 +82,7 @@ class RunResult:
     params: dict
     interrupted: bool = False
     wall_s: float = 0.0
+    plant_seeds: dict = field(default_factory=dict)   # {actuator: its plant's noise seed}
 
 
 class LoopRunner:
@@ -197,6 +199,8 @@ def run_loop(loop, scenario, progress=None, factories=None):
         slave = runner.groups[loop.part('plant_sim', '/slave')]['plant']
         m, s = actuators['master'].data, actuators['slave'].data
         metrics = teleop_metrics(t, m, s, slave.wall_position) if n > 1 else {}
+        if n > 1:
+            metrics.update(teleop_truth_metrics(t, m, s, slave.wall_position))
         for name in ('master', 'slave'):
             metrics.update(safe_state_metrics(actuators[name].data['fault'], dt, f'{name}_'))
         controller = f"MBC{loop.part('force_controller').params['modes']}"
@@ -209,7 +213,7 @@ def run_loop(loop, scenario, progress=None, factories=None):
     metrics.update(simulated_s=n * dt, wall_s=wall, control_result=control_result(metrics))
     params = {g: scenario.build(g).to_dict() for g in SCENARIO_GROUPS}
     return RunResult(scenario.name, controller, loop.seed, t, actuators, metrics, params,
-                     interrupted, wall)
+                     interrupted, wall, loop.plant_seeds())
 
 
 def run(scenario, controller='MBC7', seed=0, progress=None, factories=None):

@@ -103,6 +103,10 @@ class Loop:
                 return p
         raise KeyError(f'{self.name} has no {kind} in {namespace}')
 
+    def plant_seeds(self):
+        """Return {side: the sensor-noise seed of its plant} (the pair: master N, slave N+1)."""
+        return {p.namespace.strip('/'): int(p.params.get('seed', 0)) for p in self.plants}
+
     def fqns(self, exclude=()):
         """Return the fully qualified names of the parts not of a kind in ``exclude``."""
         return [p.fqn for p in self.parts if p.kind not in exclude]

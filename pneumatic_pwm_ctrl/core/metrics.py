@@ -39,6 +39,13 @@ TELEOP_KEYS = ('position_rms_mm', 'position_rms_free_mm', 'position_rms_contact_
                'master_vibration_rms_mm', 'master_vibration_free_rms_mm',
                'slave_vibration_rms_mm', 'master_switches', 'slave_switches', 'total_switches',
                'tnss_hz', 'contact_fraction')
+#: The teleoperation keys that depend on the positions (the others count switches and
+#: forces): an offline run also reports these of the simulator's true positions, as
+#: ``true_<key>`` (teleop_truth_metrics).
+TELEOP_POSITION_KEYS = ('position_rms_mm', 'position_rms_free_mm', 'position_rms_contact_mm',
+                        'contact_force_rms_n', 'free_force_rms_n', 'master_vibration_rms_mm',
+                        'master_vibration_free_rms_mm', 'slave_vibration_rms_mm',
+                        'contact_fraction')
 #: Every run also reports its simulated and wall time (s).
 RUN_KEYS = ('simulated_s', 'wall_s')
 
@@ -281,10 +288,12 @@ def teleop_metrics(t, master, slave, wall_position):
     """
     Return the metrics of a force-position teleoperation run (E7) from plain arrays.
 
-    ``master`` and ``slave`` are dicts of per-sample arrays: ``y_true`` (true position,
-    m; a bag has only the measured ``y``, used when ``y_true`` is absent), ``force``
-    (load cell, N along +y: on the master the hand's push, on the slave the wall's
-    force) and ``valves`` ((N, 4) states).  ``wall_position`` (m): the slave is in
+    ``master`` and ``slave`` are dicts of per-sample arrays: ``y`` (the measured
+    position, m: the LVDT signal, the one a bag holds; one name, one meaning, as
+    position_metrics), ``force`` (load cell, N along +y: on the master the hand's push,
+    on the slave the wall's force) and ``valves`` ((N, 4) states).  The offline
+    runner adds the simulator's truth with :func:`teleop_truth_metrics`.
+    ``wall_position`` (m): the slave is in
     contact while y_s > wall_position.  Keys (no percentage of an amplitude: the
     operator's motion has none):
 
@@ -305,8 +314,8 @@ def teleop_metrics(t, master, slave, wall_position):
         return {}
     dt = float(t[1] - t[0])
     duration = len(t) * dt
-    ym = np.asarray(master.get('y_true', master.get('y')), dtype=float)
-    ys = np.asarray(slave.get('y_true', slave.get('y')), dtype=float)
+    ym = np.asarray(master['y'], dtype=float)
+    ys = np.asarray(slave['y'], dtype=float)
     e_p = ys - ym
     contact = ys > wall_position
     free = ~contact
@@ -332,6 +341,13 @@ def teleop_metrics(t, master, slave, wall_position):
         'tnss_hz': (sw_m + sw_s) / duration,
         'contact_fraction': float(contact.mean()),
     }
+
+
+def teleop_truth_metrics(t, master, slave, wall_position):
+    """Return ``true_<key>`` of TELEOP_POSITION_KEYS from the true positions ``y_true``."""
+    truth = teleop_metrics(t, dict(master, y=master['y_true']), dict(slave, y=slave['y_true']),
+                           wall_position)
+    return {f'true_{k}': truth[k] for k in TELEOP_POSITION_KEYS if k in truth}
 
 
 #: A run whose controller spent more than this share (%) of its samples in a safe

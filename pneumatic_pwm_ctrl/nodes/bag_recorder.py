@@ -156,7 +156,7 @@ class BagRecorder(NodeBase, Node):
         mode = self.p['clock_mode']
         self.lockstep = mode == 'lockstep'
         self.clock = SampleTime(self.p.groups['sampling'].period, self.lockstep)
-        self.bag = BagWriter(path, {}, flush_period_s=FLUSH_PERIOD, metadata_period_s=2.0)
+        self.bag = BagWriter(path, {}, flush_period_s=FLUSH_PERIOD)
         self.bag.open()
         self.queue = deque()
         self._writer_stop = threading.Event()
@@ -535,6 +535,15 @@ class BagRecorder(NodeBase, Node):
     def received_counts(self):
         """Return {topic: n} of every topic that delivered at least one message."""
         return {t: n for t, n in sorted(self.counts.items()) if n}
+
+    def beside_a_loop_thread(self):
+        """
+        Rewrite metadata.yaml every 2 s only: the process runs a sample clock too.
+
+        Its rewrite holds the interpreter a few milliseconds, which the loop thread
+        would wait for; the MCAP data itself is still flushed every FLUSH_PERIOD s.
+        """
+        self.bag.metadata_period_s = 2.0
 
     def sources_finished(self):
         """

@@ -773,6 +773,10 @@ def spin_nodes(factories, prog, argv, opts):
             log.info(f'{prog}: {line}')
         if any(getattr(n, 'runs_sample_clock', False) for n in nodes):
             path.loop.start()
+            for node in nodes:
+                beside = getattr(node, 'beside_a_loop_thread', None)
+                if beside is not None:
+                    beside()
             for line in path.loop.notes:
                 log.info(f'{prog}: {line}')
         elif opts.rt_priority:
