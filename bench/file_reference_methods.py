@@ -6,7 +6,10 @@ The same sine (E5 plant, 15 mm) as ``kind: sine`` and as a CSV table sampled at
 
 * linear:   the table's slope, y_d'' = y_d''' = 0 (the method before issue 13);
 * cubic:    interpolating cubic spline (y_d''' piecewise constant, steps at every row);
-* quintic:  interpolating quintic spline (C4, y_d''' continuous; the default);
+* pchip:    shape-preserving cubic Hermite (C1: y_d'' and y_d''' step at the rows;
+  it never rings; auto, the default since issue 21, uses it where the quintic would);
+* quintic:  interpolating quintic spline (C4, y_d''' continuous; the default of issue 13,
+  and auto's choice for every smooth table);
 * filtered: linear interpolation to 500 Hz, zero-phase 4th-order Butterworth (20 Hz,
   scipy.signal.filtfilt: the whole table is known, so no lag), central differences.
 
@@ -22,8 +25,7 @@ import os
 import tempfile
 
 import numpy as np
-from pneumatic_pwm_ctrl.core import experiment
-from pneumatic_pwm_ctrl.core.references import make_reference
+from pneumatic_pwm_ctrl.core import assembly, experiment
 from pneumatic_pwm_ctrl.core.scenarios import SCENARIOS
 
 AMPLITUDE = 0.015
@@ -55,12 +57,12 @@ def _run(reference, duration, make=None):
     sc.reference, sc.duration, sc.amplitude = reference, duration, AMPLITUDE
     if make is None:
         return experiment.run(sc, 'MBC7', 0).metrics['rms_mm']
-    saved = experiment.make_reference
-    experiment.make_reference = make
+    saved = assembly.make_reference      # where the runner's ReferenceBlock builds it
+    assembly.make_reference = make
     try:
         return experiment.run(sc, 'MBC7', 0).metrics['rms_mm']
     finally:
-        experiment.make_reference = saved
+        assembly.make_reference = saved
 
 
 def main():
@@ -69,7 +71,7 @@ def main():
     ap.add_argument('--duration', type=float, default=10.0)
     args = ap.parse_args()
     freqs = (0.1, 1.0, 2.0, 3.0)
-    methods = ('linear', 'cubic', 'quintic', 'filtered')
+    methods = ('linear', 'pchip', 'cubic', 'quintic', 'auto', 'filtered')
     print(f'MBC7 RMS (mm) and ratio to kind: sine, {args.duration:g} s runs, seed 0')
     heads = [f'{m}@{r:g}Hz' for r in (100, 25) for m in methods]
     print(f'{"f (Hz)":>6} {"sine":>7} ' + ' '.join(f'{h:>17}' for h in heads))
@@ -91,7 +93,7 @@ def main():
                                  args.duration, lambda spec, fd=fd: fd)
                     else:
                         r = _run({'kind': 'file', 'path': path, 'interpolation': m},
-                                 args.duration, make_reference)
+                                 args.duration)
                     cells.append(f'{r:7.3f} ({r / base:6.4f})')
             print(f'{f:6.1f} {base:7.3f} ' + ' '.join(f'{c:>17}' for c in cells))
 

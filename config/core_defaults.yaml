@@ -266,8 +266,8 @@
       period: 4.0
       # file: CSV of 't,y' rows (s, m); relative to the scenario file that names it;. Source: user
       path: ''
-      # file: 'quintic' (y_d' to y_d''' from a quintic spline per continuous segment), 'cubic', or 'linear' (slopes only);. Source: bench/file_reference_methods.py: quintic matches kind sine within 0.01 % at 100 Hz rows
-      interpolation: 'quintic'
+      # file: y_d' to y_d''' per continuous segment from 'auto' (the quintic where it stays within 5 % of the rows' range, else 'pchip'), 'pchip' (shape-preserving: never leaves the rows' range), 'quintic' (C4 spline), 'cubic', or 'linear' (slopes only); a spline that rings is refused;. Source: issue 21: a 0.5 ms ramp between steps made the quintic reach 17 m; bench/file_reference_methods.py
+      interpolation: 'auto'
     teleop:
       # Butterworth cutoff before differentiating the master position into the slave's y_d', y_d''; Hz [0.5, 240] (fixed while running). Source: ASSUMPTION: 2x the operator band (< 10 Hz)
       derivative_cutoff: 20.0

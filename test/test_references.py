@@ -2,11 +2,16 @@
 File references (issue 13): y_d', y_d'', y_d''' from the table, steps as repeated times.
 
 Closed forms: a quintic spline reproduces a polynomial of degree <= 5 and its
-derivatives exactly (a cubic one of degree <= 3), linear interpolation gives the slope;
-properties: the spline passes through every row, a jump's two sides are separate
-segments; and the issue's acceptance test: a sine sampled at 100 Hz or coarser from a
-CSV and ``kind: sine`` give MBC7 RMS errors within 5 % of each other from 0.1 to 3 Hz
-(offline, same plant noise seed).
+derivatives exactly (a cubic one and pchip of degree <= 3 and <= 1), linear
+interpolation gives the slope; properties: every interpolation passes through every
+row, pchip never leaves the range of two neighbouring rows whatever the table,
+the default (auto) is the quintic within the bound and pchip otherwise
+(issue 21), a spline either stays within OVERSHOOT_BOUND of the rows' range or is
+refused naming the rows, a jump's two sides are separate segments; and issue 13's
+acceptance test: a sine sampled at 100 Hz or coarser from a CSV and ``kind: sine``
+give MBC7 RMS errors within 5 % of each other from 0.1 to 3 Hz (offline, same plant
+noise seed).  Issue 21's staircase with 0.5 ms ramps runs 20 s without one soft-limit
+trip under the default; a reference beyond the stroke is refused.
 """
 
 import copy
@@ -17,7 +22,8 @@ import numpy as np
 from pneumatic_pwm_ctrl.core import experiment
 from pneumatic_pwm_ctrl.core.params import ParameterError
 from pneumatic_pwm_ctrl.core.references import (check_reference_spec, make_reference,
-                                                ReferenceSpecError, Sine, Table)
+                                                OVERSHOOT_BOUND, ReferenceSpecError, Sine,
+                                                Table)
 from pneumatic_pwm_ctrl.core.scenarios import load_scenario, SCENARIOS
 import pytest
 
@@ -32,12 +38,13 @@ def _poly(coef, t):
     return out
 
 
-@pytest.mark.parametrize('degree,order', [(5, 5), (3, 3), (1, 1)])
-def test_spline_reproduces_polynomials_of_its_degree(degree, order):
+@pytest.mark.parametrize('method,order', [('quintic', 5), ('cubic', 3), ('linear', 1),
+                                          ('pchip', 1)])
+def test_spline_reproduces_polynomials_of_its_degree(method, order):
     """Rows of a polynomial of degree <= k: the degree-k spline and its derivatives are it."""
     coef = [0.01, -0.02, 0.03, -0.015, 0.004, -0.0005][:order + 1]
     t = np.linspace(0.0, 3.0, 31) + np.r_[0.0, np.sin(np.arange(1, 30)) * 0.02, 0.0]
-    tab = Table(t, [_poly(coef, x)[0] for x in t], degree)
+    tab = Table(t, [_poly(coef, x)[0] for x in t], method)
     for x in np.linspace(0.01, 2.99, 97):
         want = _poly(coef, x)
         got = tab.sample(x)
@@ -48,16 +55,129 @@ def test_spline_reproduces_polynomials_of_its_degree(degree, order):
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.floats(0.001, 1.0), min_size=2, max_size=40),
        st.lists(st.floats(-0.04, 0.04), min_size=41, max_size=41),
-       st.sampled_from([5, 3, 1]))
-def test_spline_passes_through_every_row(gaps, ys, degree):
+       st.sampled_from(['pchip', 'linear']))
+def test_interpolation_passes_through_every_row(gaps, ys, method):
     """Whatever the rows, the reference equals y at each row's time (inside the table)."""
     t = np.concatenate([[0.0], np.cumsum(gaps)])
     y = np.asarray(ys[:len(t)])
-    tab = Table(t, y, degree)
+    tab = Table(t, y, method)
     for ti, yi in zip(t[:-1], y[:-1]):
         assert tab.sample(ti)[0] == pytest.approx(yi, abs=1e-9)
     assert tab.sample(t[-1]) == (y[-1], 0.0, 0.0, 0.0)
     assert tab.sample(t[0] - 1.0) == (y[0], 0.0, 0.0, 0.0)
+
+
+def _table_rows(draw_gaps, draw_ys):
+    t = np.concatenate([[0.0], np.cumsum(draw_gaps)])
+    return t, np.asarray(draw_ys[:len(t)])
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.floats(1e-4, 2.0), min_size=1, max_size=60),
+       st.lists(st.floats(-0.05, 0.05), min_size=61, max_size=61))
+def test_pchip_never_leaves_the_range_of_neighbouring_rows(gaps, ys):
+    """Issue 21: between rows i and i+1, pchip stays within [min, max] of their values."""
+    t, y = _table_rows(gaps, ys)
+    tab = Table(t, y, 'pchip')
+    for i in range(len(t) - 1):
+        lo, hi = min(y[i], y[i + 1]), max(y[i], y[i + 1])
+        for x in np.linspace(t[i], t[i + 1], 9)[1:-1]:
+            v = tab.sample(x)[0]
+            assert lo - 1e-12 <= v <= hi + 1e-12, (i, x, v, lo, hi)
+    lo, hi = tab.extent()
+    assert lo == pytest.approx(y.min(), abs=1e-12) and hi == pytest.approx(y.max(), abs=1e-12)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.floats(1e-4, 2.0), min_size=1, max_size=40),
+       st.lists(st.floats(-0.05, 0.05), min_size=41, max_size=41),
+       st.sampled_from(['quintic', 'cubic']))
+def test_a_spline_stays_near_the_rows_or_is_refused(gaps, ys, method):
+    """Random tables: a spline is accepted only within OVERSHOOT_BOUND of the rows' range."""
+    t, y = _table_rows(gaps, ys)
+    fraction, floor = OVERSHOOT_BOUND
+    bound = max(fraction * (y.max() - y.min()), floor)
+    try:
+        tab = Table(t, y, method)
+    except ValueError as exc:
+        assert 'outside the rows' in str(exc) and 'interpolation: auto' in str(exc)
+        return
+    grid = np.linspace(t[0], t[-1], 4001)
+    v = np.array([tab.sample(x)[0] for x in grid])
+    assert v.max() <= y.max() + bound * 1.001 and v.min() >= y.min() - bound * 1.001
+
+
+STAIRCASE_LEVELS = (0.035, -0.02, 0.01, -0.035, 0.025, 0.0, -0.01, 0.03)
+
+
+def _staircase_csv(path, duration=20.0, hold=1.0, ramp=5e-4):
+    """Issue 21's table: levels within +-35 mm changing through 0.5 ms ramps."""
+    t, y = [0.0], [0.0]
+    k = 0
+    while t[-1] + hold + ramp < duration:
+        level = STAIRCASE_LEVELS[k % len(STAIRCASE_LEVELS)]
+        t += [t[-1] + ramp, t[-1] + ramp + hold]
+        y += [level, level]
+        k += 1
+    _write_csv(path, t, y)
+    return t, y
+
+
+def test_issue_staircase_rings_under_a_spline_and_is_refused_naming_the_rows(tmp_path):
+    """The quintic (the former default) and the cubic ring: refused in one line, rows and fix."""
+    path = tmp_path / 'staircase.csv'
+    _staircase_csv(path)
+    for method in ('quintic', 'cubic'):
+        with pytest.raises(ReferenceSpecError) as info:
+            make_reference({'kind': 'file', 'path': str(path), 'interpolation': method})
+        msg = str(info.value)
+        assert msg.startswith('path: ') and '\n' not in msg
+        assert f'{path} line' in msg and 'interpolation: auto' in msg, msg
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(1e-4, 2.0), min_size=1, max_size=40),
+       st.lists(st.floats(-0.05, 0.05), min_size=41, max_size=41))
+def test_auto_is_the_quintic_within_the_bound_else_pchip(gaps, ys):
+    """The default: the quintic where it keeps within the bound, else pchip (and why)."""
+    t, y = _table_rows(gaps, ys)
+    tab = Table(t, y)
+    assert tab.requested == 'auto'
+    try:
+        quintic = Table(t, y, 'quintic')
+    except ValueError as exc:
+        assert tab.interpolation == 'pchip' and tab.fallback == str(exc).split('; use')[0]
+        assert 'pchip, the quintic would ring' in tab.note()
+        assert tab.extent() == Table(t, y, 'pchip').extent()
+        return
+    assert tab.interpolation == 'quintic' and tab.fallback is None
+    for x in np.linspace(t[0], t[-1], 37):
+        assert tab.sample(x) == quintic.sample(x)
+
+
+def test_issue_staircase_runs_without_a_soft_limit_trip(tmp_path):
+    """Default interpolation: within the rows' range, 20 s of MBC7 without one trip."""
+    path = tmp_path / 'staircase.csv'
+    t, y = _staircase_csv(path)
+    ref = make_reference({'kind': 'file', 'path': str(path)})
+    assert ref.interpolation == 'pchip' and 'line' in ref.fallback
+    assert ref.extent() == pytest.approx((min(y), max(y)), abs=1e-12)
+    sc = copy.deepcopy(SCENARIOS['E1'])
+    sc.reference, sc.duration, sc.amplitude = {'kind': 'file', 'path': str(path)}, 20.0, 0.04
+    result = experiment.run(sc.validate(), 'MBC7', 0)
+    assert result.metrics['safe_state_trips'] == 0, result.metrics
+    assert np.isfinite(result.metrics['rms_mm'])
+
+
+def test_a_reference_beyond_the_stroke_is_refused(tmp_path):
+    """y_d that reaches past +-stroke/2: one ParameterError before any run."""
+    f = tmp_path / 'far.yaml'
+    f.write_text('/**:\n  ros__parameters:\n    scenario:\n      amplitude: 0.04\n'
+                 '      reference: {kind: sine, amplitude: 0.051, frequency: 1.0}\n')
+    with pytest.raises(ParameterError, match=r'stroke \+-rig.stroke/2 = \+-0.05 m'):
+        load_scenario(str(f))
+    f.write_text(f.read_text().replace('0.051', '0.048'))   # past the soft limit: allowed
+    assert load_scenario(str(f)).reference['amplitude'] == 0.048
 
 
 def test_repeated_times_are_steps_with_zero_derivatives():
@@ -91,10 +211,10 @@ def test_bad_times_are_refused(t, word):
 
 
 def test_sine_table_derivatives_match_the_sine_closely():
-    """100 Hz rows of a 3 Hz sine: y_d''' within 0.1 % of the sine's amplitude w^3 A."""
+    """100 Hz rows of a 3 Hz sine, quintic: y_d''' within 0.1 % of w^3 A."""
     a, f = 0.015, 3.0
     t = np.arange(0.0, 5.0, 0.01)
-    tab, sine = Table(t, a * np.sin(2 * np.pi * f * t)), Sine(a, f)
+    tab, sine = Table(t, a * np.sin(2 * np.pi * f * t), 'quintic'), Sine(a, f)
     scale = [a * (2 * np.pi * f) ** k for k in range(4)]
     for x in np.linspace(0.2, 4.8, 301):
         for k, (u, v) in enumerate(zip(tab.sample(x), sine.sample(x))):

@@ -142,9 +142,11 @@ def test_bad_command_line_values_are_refused(tmp_path, argv, word):
 # ---------------------------------------------------------------------------------
 # the property: generated files, valid or with one fault whose key must be named
 level = st.floats(-0.03, 0.03)
+# the splines by name may ring on random rows (refused: test_references.py), so a
+# valid file reference names one of the interpolations that never do
 file_reference = st.fixed_dictionaries(
     {'kind': st.just('file'), 'path': st.just('ref.csv')},
-    optional={'interpolation': st.sampled_from(['quintic', 'cubic', 'linear'])})
+    optional={'interpolation': st.sampled_from(['auto', 'pchip', 'linear'])})
 good_reference = st.one_of(
     st.fixed_dictionaries({'kind': st.just('steps'),
                            'levels': st.lists(level, min_size=1, max_size=4),

@@ -18,6 +18,8 @@ one line of YAML.  The rest belong to one law, block or node each.
 from dataclasses import dataclass, field, fields, make_dataclass, replace
 import math
 
+from .references import DEFAULT_INTERPOLATION, INTERPOLATIONS
+
 
 class ParameterError(ValueError):
     """A parameter is unknown, out of range or inconsistent with the others."""
@@ -663,12 +665,15 @@ class ReferenceParams(ParamSet):
     period: float = spec(4.0, 's', 1e-3, 1e6, 'sawtooth: period', 'ASSUMPTION (Fig. 8)')
     path: str = spec('', '', 0, 0, "file: CSV of 't,y' rows (s, m); relative to the scenario "
                      'file that names it', 'user')
-    interpolation: str = spec('quintic', '', 0, 0,
-                              "file: 'quintic' (y_d' to y_d''' from a quintic spline per "
-                              "continuous segment), 'cubic', or 'linear' (slopes only)",
-                              'bench/file_reference_methods.py: quintic matches kind sine '
-                              'within 0.01 % at 100 Hz rows',
-                              choices=('quintic', 'cubic', 'linear'))
+    interpolation: str = spec(DEFAULT_INTERPOLATION, '', 0, 0,
+                              "file: y_d' to y_d''' per continuous segment from 'auto' "
+                              "(the quintic where it stays within 5 % of the rows' range, "
+                              "else 'pchip'), 'pchip' (shape-preserving: never leaves the "
+                              "rows' range), 'quintic' (C4 spline), 'cubic', or 'linear' "
+                              '(slopes only); a spline that rings is refused',
+                              'issue 21: a 0.5 ms ramp between steps made the quintic '
+                              'reach 17 m; bench/file_reference_methods.py',
+                              choices=INTERPOLATIONS)
 
     #: The fields each kind reads (the others are ignored).
     KIND_FIELDS = {'steps': ('levels', 'hold'), 'sine': ('amplitude', 'frequency', 'offset'),
@@ -721,17 +726,42 @@ class TeleopParams(ParamSet):
                                       'free-motion cycle (1.3 s)', live=False)
 
 
+def check_reference_reach(reference, rig):
+    """
+    Raise ParameterError unless the ``reference`` group's y_d stays within the stroke.
+
+    The bound is +-rig.stroke/2: the rod cannot follow a reference beyond its end
+    stops.  (Between the soft limits, +-(stroke/2 - safety.soft_limit_margin), and the
+    stops a reference is allowed: it trips the soft limit, as the safety tests do on
+    purpose.)  A reference that cannot be built raises its own error, keyed
+    ``reference.<key>``.
+    """
+    from .references import make_reference
+    try:
+        lo, hi = make_reference(reference.spec_dict()).extent()
+    except ValueError as exc:
+        raise ParameterError(f'reference.{exc}') from None
+    limit = rig.stroke / 2
+    if max(-lo, hi) > limit:
+        raise ParameterError(
+            f'reference ({reference.kind}): y_d reaches [{lo:.4g}, {hi:.4g}] m, beyond the '
+            f'stroke +-rig.stroke/2 = +-{limit:g} m; keep the reference inside it')
+
+
 def check_groups(groups):
     """
     Cross-group consistency of ``{group: ParamSet}`` (only the groups present).
 
-    The initial position lies inside the rig's stroke; the model overrides give a valid
-    rig; filter cutoffs lie below the Nyquist rate of the sample clock.
+    The initial position lies inside the rig's stroke; the reference stays within the
+    stroke (:func:`check_reference_reach`); the model overrides give a valid rig;
+    filter cutoffs lie below the Nyquist rate of the sample clock.
     """
     rig, plant, sampling = groups.get('rig'), groups.get('plant'), groups.get('sampling')
     if rig is not None and plant is not None and abs(plant.initial_position) > rig.stroke / 2:
         raise ParameterError(f'plant.initial_position {plant.initial_position} m lies outside '
                              f'+-rig.stroke/2 = +-{rig.stroke / 2} m')
+    if rig is not None and 'reference' in groups:
+        check_reference_reach(groups['reference'], rig)
     if rig is not None and 'model' in groups:
         groups['model'].resolve(rig)
     if sampling is not None:

@@ -8,14 +8,31 @@ the offline runner and the reference_generator node share one definition.
 every problem is a :class:`ReferenceSpecError` whose message starts with the key.
 
 A file reference (``kind: file``) is a CSV table of (t, y) rows.  y_d', y_d'' and
-y_d''' come from an interpolating spline, quintic by default, fitted to each
-continuous segment of the table: it passes through every row, its y_d''' is
-continuous (C4 spline), so the MBC's feed-forward (eq. (14)) sees no step at the
-rows.  Two rows with the same time are a jump (a step): the jump itself adds
-nothing to the derivatives (as ``steps`` and the sawtooth's return), each side is
-its own segment.  Before the first and after the last row the reference holds the
-end value with zero derivatives.  ``interpolation: linear`` gives the table's
-slope and y_d'' = y_d''' = 0 (for tables of breakpoints); ``cubic`` a cubic spline.
+y_d''' come from an interpolation fitted to each continuous segment of the table:
+
+- ``quintic``: the interpolating C4 spline; y_d''' is continuous, so the MBC's
+  feed-forward (eq. (14)) sees no step at the rows: right for a smooth trajectory.
+  A spline can ring between closely spaced rows (a staircase of 0.5 ms ramps
+  makes a quintic reach metres between millimetre rows).
+- ``pchip``: the shape-preserving piecewise cubic Hermite interpolant (Fritsch &
+  Carlson 1980, scipy's PchipInterpolator): between two rows it stays between
+  their values (flat at a local extremum), so no table makes it ring; y_d' is
+  continuous, y_d'' and y_d''' step at the rows.
+- ``auto`` (the default): the quintic where it stays within OVERSHOOT_BOUND of the
+  rows' range, else the pchip (the table says which, and why: ``fallback``).
+- ``cubic`` (C2 spline) and ``linear`` (the slope, y_d'' = y_d''' = 0, for tables of
+  breakpoints).
+
+A table whose interpolation still leaves the rows' range by more than
+:data:`OVERSHOOT_BOUND` (a quintic or cubic asked for by name) is refused, naming
+the rows and the fix.  Two rows with the same time are a jump (a step): the jump
+itself adds nothing to the derivatives (as ``steps`` and the sawtooth's return),
+each side is its own segment.  Before the first and after the last row the reference holds the
+end value with zero derivatives.
+
+Every reference knows its ``extent()`` (lowest and highest y_d over all time), so a
+caller that knows the stroke can refuse one the cylinder cannot follow
+(core.params.check_groups).
 """
 
 import bisect
@@ -32,8 +49,19 @@ KINDS = {
     'sawtooth': (('low', 'high', 'period'), ()),
     'file': (('path',), ('interpolation',)),
 }
-#: spline degree of each ``interpolation`` of a file reference
-DEGREES = {'quintic': 5, 'cubic': 3, 'linear': 1}
+#: the fitted interpolations of a file reference: their degree (pchip: cubic Hermite)
+DEGREES = {'pchip': 3, 'quintic': 5, 'cubic': 3, 'linear': 1}
+#: every ``interpolation`` a file reference may name: auto picks quintic or pchip
+INTERPOLATIONS = ('auto',) + tuple(DEGREES)
+#: the interpolation of a file reference that names none
+DEFAULT_INTERPOLATION = 'auto'
+#: (fraction of the rows' range, floor in m): an interpolated table may leave the
+#: rows' range [min y, max y] by at most max(fraction * range, floor); further is
+#: ringing, refused.  5 %: a sine sampled at 8 rows per period peaks between rows
+#: 1 - cos(pi / 8) = 7.6 % of its amplitude (3.8 % of its range) above its highest row.
+OVERSHOOT_BOUND = (0.05, 1e-4)
+#: points per piece at which the overshoot and the extent are evaluated
+_CHECK_POINTS = 16
 #: (lo, hi, lo is open, unit) of every numeric key (positions within the largest stroke)
 RANGES = {
     'hold': (1e-3, 1e6, False, 's'), 'amplitude': (0.0, 1.0, False, 'm'),
@@ -111,8 +139,8 @@ def check_reference_spec(spec, base_dir=None):
                 path = os.path.join(base_dir, path)
             out[key] = os.path.abspath(path) if base_dir is not None else path
         elif key == 'interpolation':
-            if not isinstance(v, str) or v not in DEGREES:
-                raise ReferenceSpecError(key, f'{v!r}: use {", ".join(DEGREES)}')
+            if not isinstance(v, str) or v not in INTERPOLATIONS:
+                raise ReferenceSpecError(key, f'{v!r}: use {", ".join(INTERPOLATIONS)}')
             out[key] = v
         else:
             out[key] = _number(v, key)
@@ -135,6 +163,10 @@ class Steps:
         i = int(math.floor(t / self.hold + 1e-9)) % len(self.levels)
         return (self.levels[i], 0.0, 0.0, 0.0)
 
+    def extent(self):
+        """Return (lowest, highest) y_d (m)."""
+        return min(self.levels), max(self.levels)
+
     def step_times(self, duration):
         """Return the times at which the level changes, up to duration."""
         n = int(duration / self.hold + 1e-9)
@@ -153,6 +185,10 @@ class Sine:
         a, w = self.a, self.w
         return (self.c + a * s, a * w * c, -a * w * w * s, -a * w ** 3 * c)
 
+    def extent(self):
+        """Return (lowest, highest) y_d (m)."""
+        return self.c - abs(self.a), self.c + abs(self.a)
+
 
 class Sawtooth:
     """Ramp from ``low`` to ``high`` over ``period`` then jump back (Fig. 8)."""
@@ -167,6 +203,10 @@ class Sawtooth:
         phase = (t / self.period) % 1.0
         slope = (self.high - self.low) / self.period
         return (self.low + (self.high - self.low) * phase, slope, 0.0, 0.0)
+
+    def extent(self):
+        """Return (lowest, highest) y_d (m)."""
+        return min(self.low, self.high), max(self.low, self.high)
 
 
 def check_times(times, values, label=None):
@@ -192,54 +232,125 @@ def check_times(times, values, label=None):
         raise ValueError('the table needs rows at two different times at least')
 
 
-def _segment_pieces(x, y, degree):
+def _segment_pieces(x, y, interpolation):
     """
     Fit one continuous segment; return (left ends, (m, 6) coefficients c5..c0).
 
-    Interpolating B-spline of degree min(degree, n - 1) (not-a-knot ends), converted to
-    piecewise polynomials in the local variable t - left, padded to degree 5.
+    pchip: scipy's PchipInterpolator; the splines: an interpolating B-spline of degree
+    min(degree, n - 1) (not-a-knot ends).  Both as piecewise polynomials in the local
+    variable t - left, padded to degree 5.
     """
-    from scipy.interpolate import make_interp_spline, PPoly
-    k = min(degree, len(x) - 1)
-    pp = PPoly.from_spline(make_interp_spline(np.asarray(x), np.asarray(y), k=k))
+    from scipy.interpolate import make_interp_spline, PchipInterpolator, PPoly
+    x, y = np.asarray(x), np.asarray(y)
+    if interpolation == 'pchip':
+        pp = PchipInterpolator(x, y)
+    else:
+        pp = PPoly.from_spline(make_interp_spline(x, y, k=min(DEGREES[interpolation],
+                                                              len(x) - 1)))
+    k = pp.c.shape[0] - 1
     a, b = pp.x[:-1], pp.x[1:]
     keep = (b > a) & (a >= x[0]) & (b <= x[-1])
     coef = np.zeros((int(keep.sum()), 6))
     coef[:, 5 - k:] = pp.c[:, keep].T
-    return a[keep], coef
+    return a[keep], b[keep], coef
+
+
+def _piece_values(lefts, rights, coefs):
+    """Return (times, values): each piece evaluated at _CHECK_POINTS points, ends included."""
+    u = np.linspace(0.0, 1.0, _CHECK_POINTS)
+    x = (rights - lefts)[:, None] * u
+    v = np.zeros_like(x)
+    for j in range(6):
+        v = v * x + coefs[:, j:j + 1]
+    return lefts[:, None] + x, v
 
 
 class Table:
     """
-    y_d from (t, y) rows: an interpolating spline per continuous segment (module doc).
+    y_d from (t, y) rows: an interpolation per continuous segment (module doc).
 
-    ``degree`` 5 (quintic, the default), 3 (cubic) or 1 (linear: the slope, y_d'' =
-    y_d''' = 0).  Rows with equal times are a jump, at most two per time.
+    ``interpolation`` is one of INTERPOLATIONS: ``auto`` (the default: quintic, or
+    pchip where the quintic would ring), ``pchip`` (shape-preserving), ``quintic``,
+    ``cubic`` or ``linear`` (the slope, y_d'' = y_d''' = 0).  Rows with
+    equal times are a jump, at most two per time.  An interpolation that leaves the
+    rows' range by more than OVERSHOOT_BOUND raises ValueError naming the rows.
     """
 
-    def __init__(self, times, values, degree=5, label=None):
+    def __init__(self, times, values, interpolation=DEFAULT_INTERPOLATION, label=None):
         times, values = [float(t) for t in times], [float(y) for y in values]
+        label = label or (lambda i: f'row {i + 1}')
         check_times(times, values, label)
+        if interpolation not in INTERPOLATIONS:
+            raise ValueError(f'interpolation {interpolation!r}: use '
+                             f'{", ".join(INTERPOLATIONS)}')
         self.t0, self.y0 = times[0], values[0]
         self.t_end, self.y_end = times[-1], values[-1]
-        self.degree = degree
-        lefts, coefs = [], []
+        #: what was asked for, and what interpolates (auto: quintic or pchip)
+        self.requested = interpolation
+        self.fallback = None        # auto fell back to pchip: the quintic's refusal
+        if interpolation == 'auto':
+            try:
+                self._fit(times, values, 'quintic', label)
+            except ValueError as exc:
+                self.fallback = str(exc).split('; use interpolation')[0]
+                self._fit(times, values, 'pchip', label)
+        else:
+            self._fit(times, values, interpolation, label)
+
+    def _fit(self, times, values, interpolation, label):
+        """Fit every continuous segment with one interpolation; check the overshoot."""
+        self.interpolation = interpolation
+        lefts, rights, coefs = [], [], []
         start = 0
         for i in range(1, len(times) + 1):
             if i == len(times) or times[i] == times[i - 1]:
                 if i - start >= 2:
-                    a, c = _segment_pieces(times[start:i], values[start:i], degree)
+                    a, b, c = _segment_pieces(times[start:i], values[start:i],
+                                              interpolation)
                     lefts.append(a)
+                    rights.append(b)
                     coefs.append(c)
                 start = i
-        self._left = np.concatenate(lefts).tolist()
+        left, right = np.concatenate(lefts), np.concatenate(rights)
+        self._left = left.tolist()
         self._coef = np.vstack(coefs)
+        t, v = _piece_values(left, right, self._coef)
+        self._extent = (min(min(values), float(v.min())), max(max(values), float(v.max())))
+        self._check_overshoot(times, values, t, v, label)
+
+    def _check_overshoot(self, times, values, t, v, label):
+        """Raise ValueError if the interpolation leaves the rows' range too far."""
+        lo, hi = min(values), max(values)
+        fraction, floor = OVERSHOOT_BOUND
+        bound = max(fraction * (hi - lo), floor)
+        excess = np.maximum(v - hi, lo - v)
+        worst = np.unravel_index(int(np.argmax(excess)), excess.shape)
+        if excess[worst] <= bound:
+            return
+        t_worst, y_worst = float(t[worst]), float(v[worst])
+        i = min(max(bisect.bisect_right(times, t_worst) - 1, 0), len(times) - 2)
+        raise ValueError(
+            f'{label(i)} to {label(i + 1)} (t = {times[i]:g} to {times[i + 1]:g} s): '
+            f'the {self.interpolation} interpolation reaches y = {y_worst:.4g} m at '
+            f"t = {t_worst:.6g} s, outside the rows' range [{lo:g}, {hi:g}] m by more "
+            f'than {bound * 1e3:.3g} mm (a spline rings between closely spaced rows); '
+            f'use interpolation: auto (the default), pchip (shape-preserving) or linear')
+
+    def note(self):
+        """Return one line: the interpolation used and, for auto's fallback, why."""
+        if self.fallback is None:
+            return f'interpolation {self.requested}: {self.interpolation}'
+        return (f'interpolation auto: pchip, the quintic would ring ({self.fallback})')
+
+    def extent(self):
+        """Return (lowest, highest) y_d (m) of the interpolation, the rows included."""
+        return self._extent
 
     @classmethod
-    def from_csv(cls, path, degree=5):
+    def from_csv(cls, path, interpolation=DEFAULT_INTERPOLATION):
         """Read 't,y' rows (seconds, metres); one header line, '#' comments allowed."""
         times, values, lines = read_table_csv(path)
-        return cls(times, values, degree, lambda i: f'{path} line {lines[i]}')
+        return cls(times, values, interpolation, lambda i: f'{path} line {lines[i]}')
 
     def sample(self, t):
         """Return the reference at time t (held at the ends)."""
@@ -317,6 +428,6 @@ def make_reference(spec, base_dir=None):
     if kind == 'sawtooth':
         return Sawtooth(s['low'], s['high'], s['period'])
     try:
-        return Table.from_csv(s['path'], DEGREES[s.get('interpolation', 'quintic')])
+        return Table.from_csv(s['path'], s.get('interpolation', DEFAULT_INTERPOLATION))
     except ValueError as exc:
         raise ReferenceSpecError('path', str(exc)) from None

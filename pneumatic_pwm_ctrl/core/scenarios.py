@@ -89,6 +89,12 @@ class Scenario:
         amplitude is derived from the reference (core.metrics.amplitude_from_reference).
         Raises ParameterError '<where>: <key>: <problem>'.
         """
+        ref = None
+        if self.kind != 'teleop':
+            try:
+                ref = make_reference(self.reference)
+            except ValueError as exc:
+                raise ParameterError(f'{where}: scenario.reference.{exc}') from None
         try:
             for g in GROUPS:
                 self.build(g)
@@ -108,10 +114,6 @@ class Scenario:
             except ValueError as exc:
                 raise ParameterError(f'{where}: scenario.duration: {exc}') from None
             return self
-        try:
-            ref = make_reference(self.reference)
-        except ValueError as exc:
-            raise ParameterError(f'{where}: scenario.reference.{exc}') from None
         if self.amplitude is None:
             n = max(2, int(round(self.duration / dt)))
             amp = amplitude_from_reference([ref.sample(k * dt)[0] for k in range(n)])

@@ -197,6 +197,7 @@ class BagRecorder(NodeBase, Node):
         self._asked = set()
         self._param_clients = {}
         self._last_data = None
+        self._clock_seen = False        # lockstep: the clock owner's /clock was matched
         steady = self._steady()
         self.create_timer(1.0, self._discover, clock=steady)
         if self.p['idle_exit'] > 0:
@@ -283,7 +284,7 @@ class BagRecorder(NodeBase, Node):
                 return
             queue.append(entry)
             counters['messages'] += 1
-            if not meta:
+            if not (meta or latched):
                 self._last_data = time.monotonic()
 
         def raw(data):
@@ -499,8 +500,9 @@ class BagRecorder(NodeBase, Node):
 
         In lockstep a stalled chain is not the end while the clock owner is still in
         the graph: a controller being respawned (--respawn) may take longer than
-        ``idle_exit`` to rejoin; once the owner has left (its /clock publisher is gone)
-        and LOCKSTEP_QUIET s passed without data, the run is over: a lockstep plant
+        ``idle_exit`` to rejoin; once the owner has left (its /clock publisher, seen
+        before, is gone) and LOCKSTEP_QUIET s passed without sample data (latched
+        topics arrive before any sample and do not count), the run is over: a lockstep plant
         ends only after the recorder took its last sample (recorder_progress.py).
         """
         if self._last_data is None:
@@ -508,7 +510,10 @@ class BagRecorder(NodeBase, Node):
         quiet = time.monotonic() - self._last_data
         if self.lockstep:
             if self.count_publishers('/clock') > 0:
+                self._clock_seen = True
                 return
+            if not self._clock_seen:
+                return          # the owner has not come yet (a node started later)
             if quiet > min(LOCKSTEP_QUIET, self.p['idle_exit']):
                 self.get_logger().info('the clock owner has left and every sample is in: '
                                        'closing the bag')

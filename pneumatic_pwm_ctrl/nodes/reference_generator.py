@@ -29,6 +29,9 @@ class ReferenceGenerator(NodeBase, Node):
         self.p = NodeParams(self, 'reference_generator')
         self.block = ReferenceBlock(self.p.groups)
         self.p.on_change = self.block.set_params
+        note = getattr(self.block.reference, 'note', None)
+        if note is not None:
+            self.get_logger().info(f'reference file: {note()}')
         mode = self.p['clock_mode']
         self.clock = SampleTime(self.p.groups['sampling'].period, mode == 'lockstep')
         safety = self.p.groups['safety']
