@@ -221,6 +221,10 @@
       duty_timeout: 0.05
       # plant_sim: no valve_command for this long -> valves 0000, ERROR; s [0.001, 10]. Source: ASSUMPTION: as the valve_driver watchdog_timeout
       valve_timeout: 0.05
+      # realtime controller: a reference older than this (the link or its source silent) -> the law holds the measured position (position) or zero force (master), fault reference_hold, ERROR; s [0.001, 10]. Source: ASSUMPTION: as sensor_timeout (25 samples at 500 Hz)
+      reference_timeout: 0.05
+      # realtime controller: after this long in reference_hold -> duty M1 (all valves closed), fault no_reference, until a fresh reference arrives; s [0, 60]. Source: ASSUMPTION: long enough to ride out a link hiccup, short enough that a dead master leaves the slave sealed
+      reference_hold: 0.5
       # realtime: a header stamp older than the receiving clock by more than this is stale and rejected; s [0.001, 10] (fixed while running). Source: ASSUMPTION: as sensor_timeout
       max_input_age: 0.05
       # realtime: a header stamp ahead of the receiving clock by more than this is rejected (one host, one clock); s [0, 10] (fixed while running). Source: ASSUMPTION: 5 samples

@@ -209,9 +209,11 @@ class GraphProbe:
         while not self._stop.is_set() and self.ctx.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: B902 - context shut down under the executor
+            except Exception as exc:  # noqa: B902 - context shut down under the executor
                 if self._stop.is_set() or not self.ctx.ok():
                     return
+                if 'destruction was requested' in str(exc):
+                    continue    # release() destroyed a publisher (its events) mid-wait
                 raise
 
     def _recorder(self, store, topic):

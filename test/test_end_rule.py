@@ -26,7 +26,11 @@ class Fake:
         return self.ns
 
     def finish(self, code=0):
+        """As common.NodeBase.finish: a planned end calls the end rule's hook first."""
         self.exit_code = code
+        hook = getattr(self, 'planned_end', None)
+        if code == 0 and hook is not None:
+            hook()
         self.stop_future.set_result(code)
 
 
@@ -70,13 +74,16 @@ def test_with_the_recorder_the_plants_retire_and_the_bag_ends_it():
     assert stop.done()
 
 
-def test_a_plant_that_ends_as_planned_stands_its_sides_watchdogs_down():
-    """The master's controller stops watching for samples; the slave's still does."""
+def test_a_plant_that_ends_as_planned_stands_the_processs_watchdogs_down():
+    """The master plant ends: both sides' controllers stop watching, before its future."""
     master, m_ctrl = Fake(finite=True, ns='/master'), Fake(ns='/master')
     slave, s_ctrl = Fake(finite=True, ns='/slave'), Fake(ns='/slave')
     _end_rule([master, m_ctrl, slave, s_ctrl])
+    seen = []
+    master.stop_future.add_done_callback(lambda _: seen.append(s_ctrl.run_ended))
     master.finish()
-    assert m_ctrl.run_ended and not s_ctrl.run_ended
+    # the slave's reference stops with the master: its watchdogs must not see that
+    assert m_ctrl.run_ended and s_ctrl.run_ended and seen == [True]
     failed, ctrl = Fake(finite=True, ns='/a'), Fake(ns='/a')
     _end_rule([failed, ctrl])
     failed.finish(1)

@@ -214,7 +214,9 @@ def test_sigterm_to_a_node_ends_the_run_with_complete_bag(tmp_path, name, namesp
         print(run.stderr)
         assert rc == 1, f'teleop_pair.sh exited {rc}\n{run.stdout}\n{run.stderr}'
         label = name if namespace == '/' else f'{namespace.strip("/")}_{name}'
-        assert 'exited early' in run.stderr or 'a plant ended' in run.stderr, run.stderr
+        # the supervisor's word, or the slave plant's own when the clock owner left
+        assert ('exited early' in run.stderr or 'a plant ended' in run.stderr
+                or 'the clock owner' in run.stderr), run.stderr
         assert label in run.stderr or name == 'plant_sim', run.stderr
         _assert_all_gone(run)
         assert len(before) >= 10, before   # the script and its nine nodes were there

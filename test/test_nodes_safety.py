@@ -465,3 +465,72 @@ def test_a_foreign_publisher_on_valve_command_is_a_fault_and_valves_stay_closed(
     finally:
         for n in (plant, own, stray):
             n.destroy_node()
+
+
+def test_realtime_reference_watchdog_holds_the_position_then_m1_then_recovers(ros):
+    """Issue 21.5: silent reference: hold the measured position, then M1; a fresh one resumes."""
+    from pneumatic_pwm_ctrl.core.safety import FAULT_CODES
+    from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    ctrl = PositionController(parameter_overrides=_realtime() + [
+        _param('safety.reference_timeout', 0.02), _param('safety.reference_hold', 0.08)])
+    sensors = ('pressure_p', 'pressure_n', 'load_cell', 'joint_states')
+    try:
+        sent = _capture(ctrl.pub_duty)
+        states = _capture(ctrl.pub_state)
+        held = []
+        step = ctrl.guard.step
+        ctrl.guard.step = lambda t, meas, ref: (held.append(ref), step(t, meas, ref))[1]
+        _feed(ctrl, ctrl.wall_ns(), y=0.003, y_d=0.01)
+        assert held[-1][0] == 0.01 and states[-1][-1] == 0 and not ctrl.faults
+        t_end = time.monotonic() + 0.3
+        while time.monotonic() < t_end:      # the sensors go on, the reference is silent
+            _feed(ctrl, ctrl.wall_ns(), y=0.003, only=sensors)
+            time.sleep(0.004)
+        codes = [s[-1] for s in states]
+        hold = [i for i, c in enumerate(codes) if c == FAULT_CODES['reference_hold']]
+        m1 = [i for i, c in enumerate(codes) if c == FAULT_CODES['no_reference']]
+        assert hold and m1 and max(hold) < min(m1), codes     # first the hold, then M1
+        # the law saw the reference while it was fresh, then the measured position
+        assert all(held[i][0] == 0.01 for i in range(min(hold)))
+        assert all(held[i] == (0.003, 0.0, 0.0, 0.0) for i in hold)
+        assert all(sent[i] == list(SAFE_DUTY) for i in m1)
+        assert 'no_reference' in ctrl.faults and 'reference_hold' not in ctrl.faults
+        assert ctrl.counters['reference_holds'] == 1
+        _feed(ctrl, ctrl.wall_ns(), y=0.003, y_d=0.012)     # the link is back
+        assert held[-1][0] == 0.012 and states[-1][-1] == 0
+        assert not ctrl.faults and check_duty(sent[-1]) == ''
+    finally:
+        ctrl.destroy_node()
+
+
+def test_lockstep_controller_has_no_reference_watchdog(ros):
+    """In lockstep nothing advances without the reference: the watchdog is realtime's."""
+    from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    ctrl = PositionController()
+    try:
+        assert ctrl.lockstep
+        ref, state = ctrl._reference(10.0, None)
+        assert state == '' and ref is ctrl.inputs.ref
+    finally:
+        ctrl.destroy_node()
+
+
+def test_lockstep_plant_ends_when_the_clock_owner_left_the_graph(ros):
+    """Issue 21.5: a non-owner plant whose /clock owner, once seen, is gone ends (status 1)."""
+    from pneumatic_pwm_ctrl.nodes import plant_sim
+    plant = plant_sim.PlantSim(parameter_overrides=[_param('clock_owner', False)])
+    try:
+        publishers = [0]
+        plant.count_publishers = lambda topic: publishers[0] if topic == '/clock' else 0
+        plant._check_owner()                      # never seen: the owner may come later
+        assert plant._owner_gone is None and not plant.stop_future.done()
+        publishers[0] = 1
+        plant._check_owner()
+        publishers[0] = 0
+        plant._check_owner()                      # gone: the wait starts
+        assert plant._owner_gone is not None and not plant.stop_future.done()
+        plant._owner_gone -= plant_sim.OWNER_GONE_AFTER
+        plant._check_owner()
+        assert plant.stop_future.done() and plant.exit_code == 1
+    finally:
+        plant.destroy_node()

@@ -170,3 +170,28 @@ def test_offline_runner_holds_m1_at_the_soft_limit():
                                         'soft_limit_recovery': 'hold'})
     d0 = run_position(sc, 'MBC7', 0).actuators['actuator'].data
     assert not np.all(d0['duty'][crossed + 1:] == np.array(SAFE_DUTY), axis=1).all()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(1e-3, 1.0), st.floats(0.0, 2.0),
+       st.lists(st.floats(0.0, 3.0), min_size=1, max_size=30))
+def test_reference_watchdog_states_follow_the_reference_age(timeout, hold, ages):
+    """ReferenceWatchdog: fresh -> the reference; stale -> hold for ``hold`` s -> M1."""
+    from pneumatic_pwm_ctrl.core.safety import ReferenceWatchdog
+    wd = ReferenceWatchdog(timeout, hold)
+    t, since = 0.0, None
+    for k, age in enumerate(sorted(ages)):        # one silence that grows
+        t = 10.0 + age
+        ref, state = wd.step(t, 10.0, ('fresh',), ('hold', k))
+        if t - 10.0 <= timeout:
+            assert (ref, state) == (('fresh',), '')
+            continue
+        since = t if since is None else since
+        if t - since <= hold:
+            assert state == 'reference_hold' and ref[0] == 'hold'
+            assert ref == wd.held                # taken at the silence's first sample
+        else:
+            assert (ref, state) == (None, 'no_reference')
+    assert wd.holds == (1 if since is not None else 0)
+    ref, state = wd.step(t + 1.0, t + 1.0, ('fresh',), None)   # a fresh reference
+    assert (ref, state) == (('fresh',), '') and wd.since is None

@@ -22,8 +22,9 @@ import numpy as np
 
 from .runview import flat_parameters, run_seeds, scenario_amplitude
 from ..bag import reader
-from ..core.metrics import (control_result, position_metrics, SAFE_STATE_KEYS,
-                            SAFE_STATE_LIMIT_PERCENT, safe_state_metrics, teleop_metrics)
+from ..core.metrics import (control_result, position_metrics, safe_state_causes,
+                            SAFE_STATE_KEYS, SAFE_STATE_LIMIT_PERCENT, safe_state_metrics,
+                            teleop_metrics)
 from ..core.params import PlantParams
 
 
@@ -34,15 +35,23 @@ SUMMARY_TOPICS = {f'{ns}/{name}' for ns in ('/actuator', '/master', '/slave')
                                'controller_state')}
 
 
-def _safe_state(bag, ns, dt, prefix=''):
-    """Return the safe-state keys of one actuator from its controller_state messages."""
+def _safe_state(bag, ns, dt, prefix='', causes=None):
+    """
+    Return the safe-state keys of one actuator from its controller_state messages.
+
+    ``causes`` (a dict, optional) receives ``{prefix: {name: s}}``
+    (core.metrics.safe_state_causes) for the warning line; they are no metrics.
+    """
     try:
         _, values, labels = reader.controller_state(bag, ns)
     except reader.BagError:
         labels = []
     if 'fault' not in labels or not len(values):
         return {f'{prefix}{k}': None for k in SAFE_STATE_KEYS}
-    return safe_state_metrics(values[:, labels.index('fault')], dt, prefix)
+    fault = values[:, labels.index('fault')]
+    if causes is not None:
+        causes[prefix] = safe_state_causes(fault, dt)
+    return safe_state_metrics(fault, dt, prefix)
 
 
 def _actuator(bag, ns):
@@ -65,21 +74,48 @@ def _plant_param(bag, ns, name, default):
     return default
 
 
-def summarize(path, figure=None):
+def summarize(path, figure=None, causes=None):
     """
     Return a metrics dict for the bag at ``path``.
 
     ``figure``: for a teleoperation pair, also write a figure of the run in the style
     of the paper's Fig. 15 there (analysis.plots.teleop_run_figure; key ``figure``).
+    ``causes``: a dict that receives each actuator's safe-state causes (_safe_state).
+
+    Only the graph's own messages are summarised: what the recorder set aside (from
+    outside the graph, bag.reader.set_aside) is counted in ``set_aside_messages``,
+    malformed messages in ``malformed_left_out`` (``set_aside``: per topic, with the
+    publishers' names).  A bag that cannot be read raises
+    reader.BagError; a readable one always gives a dict: without samples, or with
+    series no metric can be computed from, ``kind`` is None and ``note`` says why.
     """
     bag = reader.read_bag(path, topics=SUMMARY_TOPICS)
     dt = 0.002
     for values in bag.parameters.values():
-        if 'sampling.period' in values:
-            dt = values['sampling.period']
+        period = values.get('sampling.period')
+        if isinstance(period, float) and math.isfinite(period) and period > 0:
+            dt = period
             break
     seed, seeds = run_seeds(bag.parameters)
     out = {'bag': str(path), 'truncated': bag.truncated, 'seed': seed, 'seeds': seeds}
+    aside = reader.set_aside(bag)
+    if aside:
+        out['set_aside_messages'] = sum(int(v.get('messages', 0)) for v in aside.values())
+        out['set_aside'] = aside
+    try:
+        with np.errstate(all='ignore'):
+            _metrics(bag, path, dt, figure, causes, out)
+    except (reader.BagError, ValueError, IndexError, TypeError, KeyError,
+            ZeroDivisionError) as exc:
+        out.update(kind=None, samples=0, simulated_s=0.0,
+                   note=f'no metrics: {exc}' if isinstance(exc, reader.BagError)
+                   else f'no metrics: the series cannot be summarised '
+                        f'({type(exc).__name__}: {exc})')
+    return _note_skipped(out, bag)
+
+
+def _metrics(bag, path, dt, figure, causes, out):
+    """Add the metrics of the bag's pair or single actuator to ``out``."""
     if '/master/joint_states' in bag.topics and '/slave/joint_states' in bag.topics:
         nm, m = _actuator(bag, '/master')
         ns_, s = _actuator(bag, '/slave')
@@ -91,15 +127,15 @@ def summarize(path, figure=None):
         t = np.arange(n) * dt
         out.update(kind='teleop', samples=n, simulated_s=n * dt)
         out.update(teleop_metrics(t, m, s, wall))
-        out.update(_safe_state(bag, '/master', dt, 'master_'))
-        out.update(_safe_state(bag, '/slave', dt, 'slave_'))
+        out.update(_safe_state(bag, '/master', dt, 'master_', causes))
+        out.update(_safe_state(bag, '/slave', dt, 'slave_', causes))
         out['control_result'] = control_result(out)
         if figure and n > 1:
             from .plots import teleop_run_figure
             out['figure'] = teleop_run_figure(
                 [{'label': f'{path} (measured positions)', 't': t, 'master': m, 'slave': s,
                   'wall_position': wall}], str(figure))
-        return _note_skipped(out, bag)
+        return
     ns = '/actuator'
     n, a = _actuator(bag, ns)
     _, ref = reader.reference(bag, ns)
@@ -109,9 +145,8 @@ def summarize(path, figure=None):
     amp = scenario_amplitude(flat_parameters(bag.parameters), ry)[0]
     out.update(kind='position', samples=n, simulated_s=n * dt)
     out.update(position_metrics(t, a['y'][:n], ry, a['valves'][:n], amp) if n > 1 else {})
-    out.update(_safe_state(bag, ns, dt))
+    out.update(_safe_state(bag, ns, dt, '', causes))
     out['control_result'] = control_result(out)
-    return _note_skipped(out, bag)
 
 
 def _note_skipped(out, bag):
@@ -162,20 +197,34 @@ def main(argv=None):
     elif args.bag is None:
         p.error('the bag directory is required')
     figure = f'{args.bag.rstrip("/")}.fig15.png' if args.figure is None else args.figure
+    found = {}
     try:
-        out = summarize(args.bag, figure)
+        out = summarize(args.bag, figure, found)
     except reader.BagError as exc:
         print(f'summary: error: {exc}', file=sys.stderr)
         return 2
     clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
              for k, v in out.items()}
+
+    def causes(prefix):
+        return ', '.join(f'{k} {v:.3f} s' for k, v in found.get(prefix, {}).items())
+
     for prefix in ('', 'master_', 'slave_'):
         if out.get(f'{prefix}safe_state_trips'):
             print(f'summary: WARNING {prefix.rstrip("_") or "actuator"}: safe state '
                   f'{out[f"{prefix}safe_state_s"]:.3f} s '
                   f'({out[f"{prefix}safe_state_percent"]:.2f} % of the run), '
                   f'{out[f"{prefix}safe_state_trips"]} trip(s), first at '
-                  f'{out[f"{prefix}first_trip_s"]:.3f} s', file=sys.stderr)
+                  f'{out[f"{prefix}first_trip_s"]:.3f} s; causes: {causes(prefix)}',
+                  file=sys.stderr)
+    if out.get('set_aside_messages'):
+        named = '; '.join(f"{t}: {v.get('messages', 0)} from "
+                          f"{', '.join(v.get('publishers') or ['unknown publishers'])}"
+                          for t, v in sorted(out['set_aside'].items()))
+        print(f'summary: {out["set_aside_messages"]} message(s) from outside the graph set '
+              f'aside, not in these metrics ({named})', file=sys.stderr)
+    if out.get('note'):
+        print(f'summary: {out["note"]}', file=sys.stderr)
     if out.get('control_result') is False:
         print(f'summary: WARNING not a control result: over {SAFE_STATE_LIMIT_PERCENT:g} % of '
               f'the run in a safe state', file=sys.stderr)

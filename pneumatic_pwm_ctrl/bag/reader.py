@@ -27,6 +27,12 @@ from .messages import layout_labels, stamp_ns, TYPESTORE
 from .writer import BagError, PARAMETERS_FILE, PARAMETERS_KEY
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+#: custom_data key of what the recorder set aside: messages from outside the graph on
+#: an edge the recorder's process feeds itself ({topic: {'messages': n, 'publishers':
+#: [...]}}, JSON; nodes/bag_recorder.py writes it, set_aside() reads it).
+SET_ASIDE_KEY = 'pneumatic_pwm_ctrl/set_aside'
+#: The prefix of the hidden topics that hold what was set aside.
+OUTSIDE_PREFIX = '/_outside'
 _U16 = struct.Struct('<H')
 _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
@@ -281,6 +287,15 @@ def _storage_files(bagdir: Path, info: dict | None) -> list[Path]:
         if files:
             return files
     return sorted(bagdir.glob('*.mcap'))
+
+
+def set_aside(data: BagData) -> dict:
+    """Return {topic: {'messages': n, 'publishers': [...]}} the recorder set aside ({})."""
+    try:
+        out = json.loads((data.custom_data or {}).get(SET_ASIDE_KEY) or '{}')
+    except ValueError:
+        return {}
+    return out if isinstance(out, dict) else {}
 
 
 def read_bag(path: str | os.PathLike[str], *, keep_raw: bool = False,

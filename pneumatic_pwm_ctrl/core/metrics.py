@@ -380,6 +380,19 @@ def safe_state_metrics(fault, dt, prefix=''):
     }
 
 
+def safe_state_causes(fault, dt):
+    """
+    Return {cause: seconds} of the safe-state samples of one actuator, by cause.
+
+    ``fault``: per-sample codes (core.safety.FAULT_CODES); only the causes present.
+    For the summary's warning line: which watchdog or limit it was.
+    """
+    from .safety import FAULT_NAMES
+    codes, counts = np.unique(np.asarray(fault), return_counts=True)
+    return {FAULT_NAMES.get(int(c), f'code {int(c)}'): float(n * dt)
+            for c, n in zip(codes, counts) if c != 0}
+
+
 def control_result(metrics):
     """
     Tell whether a run's metrics are a control result (see SAFE_STATE_LIMIT_PERCENT).

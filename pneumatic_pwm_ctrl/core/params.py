@@ -584,6 +584,18 @@ class SafetyParams(ParamSet):
     valve_timeout: float = spec(0.05, 's', 1e-3, 10.0,
                                 'plant_sim: no valve_command for this long -> valves 0000, '
                                 'ERROR', 'ASSUMPTION: as the valve_driver watchdog_timeout')
+    reference_timeout: float = spec(0.05, 's', 1e-3, 10.0,
+                                    'realtime controller: a reference older than this '
+                                    '(the link or its source silent) -> the law holds the '
+                                    'measured position (position) or zero force (master), '
+                                    'fault reference_hold, ERROR',
+                                    'ASSUMPTION: as sensor_timeout (25 samples at 500 Hz)')
+    reference_hold: float = spec(0.5, 's', 0.0, 60.0,
+                                 'realtime controller: after this long in reference_hold '
+                                 '-> duty M1 (all valves closed), fault no_reference, until '
+                                 'a fresh reference arrives',
+                                 'ASSUMPTION: long enough to ride out a link hiccup, short '
+                                 'enough that a dead master leaves the slave sealed')
     max_input_age: float = spec(0.05, 's', 1e-3, 10.0,
                                 'realtime: a header stamp older than the receiving clock by '
                                 'more than this is stale and rejected',

@@ -19,6 +19,10 @@ argument everywhere (integer ns for stamps, float s elsewhere).
   pulls the piston back inside the window at a bounded duty, then the law resumes.
 - :class:`GuardedLaw` is a law's step behind the soft limit and the output check,
   the same object in the controller nodes and in the offline runner.
+- :class:`ReferenceWatchdog` watches a controller's reference stream (realtime): a
+  reference older than ``safety.reference_timeout`` is replaced by a hold of the
+  measured state for ``safety.reference_hold`` s, then the safe state until a fresh
+  reference returns (a silent link, a master side that died).
 
 What a trip does (``safety.soft_limit_recovery``, :func:`soft_limit_recovery`):
 ``hold`` latches duty M1 until ``~/clear_fault`` (on hardware a trip may be a sensor
@@ -39,7 +43,10 @@ CLOSED_VALVES = (0, 0, 0, 0)
 
 #: The controller's safe-state causes as numbers: the ``fault`` field of
 #: controller_state and of the runner's traces (0: the law runs).
-FAULT_CODES = {'': 0, 'soft_limit': 1, 'law_output_invalid': 2, 'no_sensor_data': 3}
+#: ``reference_hold`` is the law holding the measured position (the reference went
+#: silent), ``no_reference`` the duty M1 after the hold (ReferenceWatchdog).
+FAULT_CODES = {'': 0, 'soft_limit': 1, 'law_output_invalid': 2, 'no_sensor_data': 3,
+               'no_reference': 4, 'reference_hold': 5}
 FAULT_NAMES = {code: name for name, code in FAULT_CODES.items()}
 
 
@@ -396,3 +403,50 @@ class GuardedLaw:
             self.stale = True
             return SAFE_OUTPUT, 'law_output_invalid', reason
         return out, '', ''
+
+
+class ReferenceWatchdog:
+    """
+    What a controller does when its reference stream goes silent (realtime).
+
+    ``step(t, t_ref, ref, hold_value)`` once per sample, on the sample clock (s):
+    ``t_ref`` is the stamp of the newest reference, ``ref`` that reference and
+    ``hold_value`` what the law should track instead (the position law: the measured
+    position with zero derivatives).  Returns (reference to use, state):
+
+    - the reference is at most ``timeout`` s old (``safety.reference_timeout``):
+      ``ref`` as it is, state '';
+    - older: the hold value taken at the first stale sample, state
+      ``reference_hold``, for ``hold`` s (``safety.reference_hold``);
+    - after that: (None, ``no_reference``): the caller's safe state (duty M1), until
+      a fresh reference arrives.
+
+    A reference that was never received is the caller's business (the sample is
+    incomplete): the watchdog starts with the first one.
+    """
+
+    def __init__(self, timeout, hold):
+        self.set_params(timeout, hold)
+        self.since = None           # start of the current silence (s)
+        self.held = None
+        self.holds = 0              # silences that reached the hold
+
+    def set_params(self, timeout, hold):
+        """Set the timeout and the hold (s); raise ValueError if not positive."""
+        if not timeout > 0 or not hold >= 0:
+            raise ValueError(f'reference watchdog: timeout {timeout!r} s must be > 0 and '
+                             f'hold {hold!r} s >= 0')
+        self.timeout, self.hold = float(timeout), float(hold)
+
+    def step(self, t, t_ref, ref, hold_value):
+        """Return (reference, state) for the sample at t; see the class docstring."""
+        if t - t_ref <= self.timeout:
+            self.since = None
+            return ref, ''
+        if self.since is None:
+            self.since = t
+            self.held = hold_value
+            self.holds += 1
+        if t - self.since <= self.hold:
+            return self.held, 'reference_hold'
+        return None, 'no_reference'

@@ -68,6 +68,7 @@ from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp
 from .description import latched_qos
 from .params import NodeParams
 from .sample_path import bus as sample_bus
+from ..bag.reader import OUTSIDE_PREFIX, SET_ASIDE_KEY
 from ..bag.writer import BagError, BagWriter
 from ..core import graph as graph_spec
 
@@ -75,10 +76,6 @@ _STAMP = struct.Struct('<iI')
 META_TOPICS = ('/diagnostics', '/parameter_events')
 #: custom_data key of the per-topic counts of the messages received ({topic: n}, JSON).
 COUNTS_KEY = 'pneumatic_pwm_ctrl/recorder_counts'
-#: custom_data key of what was set aside ({topic: {'messages': n, 'publishers': [...]}}).
-SET_ASIDE_KEY = 'pneumatic_pwm_ctrl/set_aside'
-#: The prefix of the hidden topics that hold what outsiders sent to in-process edges.
-OUTSIDE_PREFIX = '/_outside'
 #: The writer thread flushes the bag this often (s): what a SIGKILL can lose at most.
 FLUSH_PERIOD = 0.2
 #: Entries the writer's queue holds at most (about 20 s of the pair at 500 Hz).

@@ -258,8 +258,17 @@ class NodeBase:
         self._last_reason = ''
 
     def finish(self, code=0):
-        """Stop spinning: main() then destroys the node and exits with ``code``."""
+        """
+        Stop spinning: main() then destroys the node and exits with ``code``.
+
+        A planned end (code 0) of a node with an end of its own first calls
+        ``planned_end`` (the process's end rule, _end_rule: its other nodes' watchdogs
+        stand down at once, in this thread, before any of them can see the silence).
+        """
         self.exit_code = code
+        hook = getattr(self, 'planned_end', None)
+        if code == 0 and hook is not None:
+            hook()
         if not self.stop_future.done():
             self.publish_diagnostics()
             self.stop_future.set_result(code)
@@ -647,14 +656,18 @@ def _end_rule(nodes):
     ending = [n for n in hosted if getattr(n, 'finite_run', False)]
     recorders = [n for n in hosted if getattr(n, 'records_run', False)]
 
+    def _stand_down():
+        # A plant that ends its run as planned: the process's nodes stop watching for
+        # samples and references (no watchdog may mistake the end for a fault: the
+        # other side of a pair sees its reference stop a moment before its own plant
+        # ends).  Called from the plant's finish(), in its thread.
+        for other in hosted:
+            other.run_ended = True
+
+    for n in ending:
+        n.planned_end = _stand_down
+
     def _check(node):
-        if getattr(node, 'finite_run', False) and not getattr(node, 'exit_code', 0):
-            # A plant that ended its run as planned: its side stops watching for
-            # samples (no watchdog may mistake the end for a fault).
-            ns = _namespace(node)
-            for other in hosted:
-                if other is not node and _namespace(other) == ns:
-                    other.run_ended = True
         if stop.done():
             return
         if node in recorders:
@@ -673,11 +686,6 @@ def _end_rule(nodes):
     for n in hosted:
         n.stop_future.add_done_callback(lambda _, n=n: _check(n))
     return stop, retiring
-
-
-def _namespace(node):
-    get = getattr(node, 'get_namespace', None)
-    return get() if get is not None else None
 
 
 def _retire(executor, nodes, node):

@@ -13,13 +13,20 @@ and controller_state publishers, and the safety layer around the law's step:
 - realtime: no complete sensor sample for ``safety.sensor_timeout`` -> one duty M1
   (checked every min(10 ms, timeout / 5)), fault ``no_sensor_data``.  It is sent
   once, not repeated: the scheduler's and the valves' own watchdogs keep them closed
-  while everything is silent, and a silent graph lets the recorder see the run end.
+  while everything is silent, and a silent graph lets the recorder see the run end;
+- realtime: a reference older than ``safety.reference_timeout`` (the link or the
+  node feeding it went silent) -> the law tracks :meth:`ControllerNode.hold_reference`
+  (the position law: the measured position at that sample), fault
+  ``reference_hold``; after ``safety.reference_hold`` s -> duty M1, fault
+  ``no_reference``; a fresh reference ends both (core.safety.ReferenceWatchdog).
+  A run that ended as planned (``run_ended``) never trips it.
 
 After any fault the law restarts from fresh state (filters, integrators) on the
 next good sample: a law that missed samples holds stale derivatives.
 controller_state carries every sample's safe-state cause in its last field
 ``fault`` (core.safety.FAULT_CODES: 0 the law ran, 1 soft_limit, 2
-law_output_invalid, 3 no_sensor_data), also while a fault holds, so a bag tells
+law_output_invalid, 3 no_sensor_data, 4 no_reference, 5 reference_hold), also while
+a fault holds, so a bag tells
 how long the run spent in a safe state (analysis/summary.py).
 """
 
@@ -31,7 +38,7 @@ from .common import data_qos, NodeBase, SampleTime, unchecked
 from .inputs import ActuatorInputs
 from .params import NodeParams
 from ..core.assembly import ControllerBlock
-from ..core.safety import FAULT_CODES, SAFE_DUTY, SAFE_OUTPUT
+from ..core.safety import FAULT_CODES, ReferenceWatchdog, SAFE_DUTY, SAFE_OUTPUT
 from ..core.validation import Watchdog
 
 DUTY_LABEL = 'mode:M1,M2,M3,M4,M5,M6,M7,M8,M9'
@@ -72,6 +79,8 @@ class ControllerNode(NodeBase, Node):
         self.soft_limit = self.block.soft_limit
         self.guard = self.block.guard
         self.watchdog = Watchdog(safety.sensor_timeout)
+        self.ref_watchdog = ReferenceWatchdog(safety.reference_timeout,
+                                              safety.reference_hold)
         self._warn_model_stroke()
         qos = data_qos(mode)
         self.pub_duty = self.sample_publisher(Float64MultiArray, 'duty_cycle', qos)
@@ -81,7 +90,7 @@ class ControllerNode(NodeBase, Node):
         self.m_safe.data = list(SAFE_DUTY)
         self.m_state = multiarray(STATE_LABEL, 7, Float64MultiArray)
         self.publish_state = self.p['publish_state']
-        self.counters.update(safe_samples=0, law_resets=0)
+        self.counters.update(safe_samples=0, law_resets=0, reference_holds=0)
         self.inputs = ActuatorInputs(self, qos, reference_type, reference_topic,
                                      parse_reference, self._on_sample, self.lockstep,
                                      safety, g['rig'].stroke, self.dt)
@@ -97,6 +106,10 @@ class ControllerNode(NodeBase, Node):
     # --- subclass hooks --------------------------------------------------------------
     def law_name(self):
         """Return the law's name for core.assembly.ControllerBlock."""
+        raise NotImplementedError
+
+    def hold_reference(self, meas):
+        """Return what the law tracks while the reference is silent (meas: Measurement)."""
         raise NotImplementedError
 
     def _warn_model_stroke(self):
@@ -116,7 +129,9 @@ class ControllerNode(NodeBase, Node):
     def _on_params(self, changes):
         self.block.set_params(changes)
         if 'safety' in changes:
-            self.watchdog.timeout = changes['safety'].sensor_timeout
+            safety = changes['safety']
+            self.watchdog.timeout = safety.sensor_timeout
+            self.ref_watchdog.set_params(safety.reference_timeout, safety.reference_hold)
 
     def _on_value(self, name, value):
         if name == 'publish_state':
@@ -134,14 +149,52 @@ class ControllerNode(NodeBase, Node):
                                  float(FAULT_CODES[fault])]
             self.pub_state.publish(self.m_state)
 
+    def _reference(self, t, meas):
+        """Return (reference, state) after the reference watchdog (realtime only)."""
+        ref = self.inputs.ref
+        if self.lockstep or self.run_ended:
+            return ref, ''
+        wd = self.ref_watchdog
+        was = wd.since
+        ref, state = wd.step(t, self.clock.seconds(self.inputs.ref_stamp), ref,
+                             self.hold_reference(meas) if wd.since is None else None)
+        if state == '':
+            if was is not None:
+                self.clear_fault('reference_hold')
+                if 'no_reference' in self.faults:
+                    self.clear_fault('no_reference')
+                    self.guard.invalidate()          # fresh law state after the M1
+        elif state == 'reference_hold':
+            self.counters['reference_holds'] = wd.holds
+            self.set_fault('reference_hold', f'no reference for more than {wd.timeout:.3f} s: '
+                           f'holding the measured state for {wd.hold:g} s')
+        else:
+            self.clear_fault('reference_hold')
+            self.set_fault('no_reference', f'no reference for more than '
+                           f'{wd.timeout + wd.hold:.3f} s: duty M1')
+        return ref, state
+
     def _on_sample(self, t_ns):
         t = self.clock.seconds(t_ns)
         if not self.lockstep:
             self.watchdog.feed(time.monotonic())
             self.clear_fault('no_sensor_data')
-        out, fault, reason = self.guard.step(t, self.inputs.measurement(t), self.inputs.ref)
+        meas = self.inputs.measurement(t)
+        ref, ref_state = self._reference(t, meas)
+        if ref_state == 'no_reference':
+            self.counters['samples'] += 1
+            self.guard.invalidate()
+            self.publish_safe()
+            self._publish_state(SAFE_OUTPUT, 'no_reference')
+            return
+        out, fault, reason = self.guard.step(t, meas, ref)
         self.counters['samples'] += 1
         self.counters['law_resets'] = self.guard.resets
+        if not fault and ref_state:
+            self.m_duty.data = out.duty
+            self.pub_duty.publish(self.m_duty)
+            self._publish_state(out, ref_state)
+            return
         if fault:
             self.set_fault(fault, reason)
             self.counters['safe_samples'] += 1

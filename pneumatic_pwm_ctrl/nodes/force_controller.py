@@ -5,7 +5,7 @@ Inputs: joint_states, pressure_p, pressure_n, load_cell and force_reference (tau
 in wrench.force.x), all stamped t_k; output: duty_cycle (one mode per sample) and
 controller_state [u, s, f, b6, b7, profile] (here s = s_f, f = filtered e_f).
 Thresholds and gains (force.*) change live; the filter and differentiators keep
-their state.  Safety (soft limits, sensor watchdog, ``~/clear_fault``):
+their state.  Safety (soft limits, sensor and reference watchdogs, ``~/clear_fault``):
 nodes/controller_base.py.
 """
 
@@ -25,6 +25,15 @@ class ForceControllerNode(ControllerNode):
     def law_name(self):
         """Return FORCE3 or FORCE7 from the ``modes`` parameter."""
         return f"FORCE{self.p['modes']}"
+
+    def hold_reference(self, meas):
+        """
+        Return the hold of a silent force reference (the slave side gone): tau_d = 0.
+
+        The master follows the hand freely until the hold ends in duty M1, which the
+        hand feels as a stop.
+        """
+        return 0.0
 
 
 def main(argv=None):

@@ -16,10 +16,12 @@ chain is waiting on exactly the newest one.  An input handed over by a node of t
 same process (nodes/sample_path) is the live chain, never a replay: the first one
 ends the settling at once.
 
-Realtime: the law runs on every joint_states whose other inputs are at most
-``safety.max_input_age`` older; otherwise the sample is counted incomplete.  The
-node's watchdog (:class:`~pneumatic_pwm_ctrl.core.validation.Watchdog`) is fed
-only by complete samples.
+Realtime: the law runs on every joint_states whose other sensor inputs are at most
+``safety.max_input_age`` older (and once a reference was received); otherwise the
+sample is counted incomplete.  The node's watchdog
+(:class:`~pneumatic_pwm_ctrl.core.validation.Watchdog`) is fed only by complete
+samples.  The reference's own age (``ref_stamp``) is the controller's reference
+watchdog's (core.safety.ReferenceWatchdog): a silent link is not a sensor fault.
 """
 
 import time
@@ -69,6 +71,11 @@ class ActuatorInputs:
         node.sample_subscription(WrenchStamped, 'load_cell', self._on_lc, qos)
         node.sample_subscription(reference_type, reference_topic, self._on_ref, qos)
 
+    @property
+    def ref_stamp(self):
+        """Return the stamp (ns) of the newest accepted reference (-1: none yet)."""
+        return self.stamps[REF]
+
     def measurement(self, t):
         """Return the core Measurement of the held sensor values at time t."""
         return Measurement(t, self.y, self.p_p, self.p_n, self.force, self.tau, self.v)
@@ -99,13 +106,11 @@ class ActuatorInputs:
                 self.done = t_ns
                 self.on_sample(t_ns)
         elif which == JS:
-            if self.ref is None or min(self.stamps) < 0:
+            sensors = min(self.stamps[:REF])
+            if self.ref is None or sensors < 0 or t_ns - sensors > self.max_age_ns:
                 self.node.counters.inc('incomplete_samples')
                 return
-            if t_ns - min(self.stamps) > self.max_age_ns:
-                self.node.counters.inc('incomplete_samples')
-                return
-            self.on_sample(t_ns)
+            self.on_sample(t_ns)        # the reference's age: the controller's watchdog
 
     def _stop_settling(self):
         self.settling = False

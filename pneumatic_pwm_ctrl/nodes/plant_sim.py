@@ -9,7 +9,10 @@ core/lockstep.py (the clock owner, ``clock_owner: true``, publishes /clock and
 advances it when every plant in ``lockstep_peers`` stepped); this node is its port.
 Before sample 0 the owner (and a realtime plant) waits for the graph
 (nodes/startup.py: ``wait_for_nodes``, ``wait_for_recorder``, ``startup_delay``).
-Every plant stops after ``duration`` (the sample count of the offline runner).
+Every plant stops after ``duration`` (the sample count of the offline runner).  A
+plant that is not the clock owner ends with status 1 and one ERROR line when the
+owner's /clock, once seen, has left the graph for OWNER_GONE_AFTER s: a split pair's
+slave side whose master side died ends instead of waiting for ever.
 
 Realtime: a wall timer at the sample rate steps the plant with the latest valve
 command and force (core/realtime.py: late and skipped ticks, sensor-to-valve
@@ -50,6 +53,9 @@ from ..core.safety import CLOSED_VALVES, protocol_sample, SensorBounds, StampGat
 
 #: Lockstep: no valve_command of the current sample for this long (s) -> lockstep_stalled.
 STALL_AFTER = 5.0
+#: Lockstep, not the clock owner: the owner's /clock publisher, once seen, gone from the
+#: graph this long (s) -> the plant ends with status 1 (a split pair's master side died).
+OWNER_GONE_AFTER = 3.0
 
 
 class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
@@ -89,6 +95,7 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         self._run_started = None
         self._tick_handle = None
         self._last_progress = time.monotonic()
+        self._owner_seen, self._owner_gone = False, None     # lockstep: _check_owner
         wait = self.lockstep and self.p['wait_for_external_force']
         self.progress = None
         if self.lockstep:
@@ -350,8 +357,32 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         self.publish_sensors(self._k, self.get_clock().now().nanoseconds)
 
     # --- diagnostics -----------------------------------------------------------------
+    def _check_owner(self):
+        """
+        Lockstep, not the clock owner: end (status 1) once the owner left the graph.
+
+        Without its /clock nothing can advance: a slave side whose master side died
+        would wait for ever.  The owner counts as gone OWNER_GONE_AFTER s after its
+        /clock publisher, seen before, left the graph.
+        """
+        now = time.monotonic()
+        if self.count_publishers('/clock') > 0:
+            self._owner_seen, self._owner_gone = True, None
+            return
+        if not self._owner_seen or self.stop_future.done():
+            return
+        self._owner_gone = self._owner_gone or now
+        if now - self._owner_gone >= OWNER_GONE_AFTER:
+            self.get_logger().error(
+                f'the clock owner (/clock, the master side of a pair) left the graph '
+                f'{OWNER_GONE_AFTER:g} s ago at sample {self.k}: nothing can advance, '
+                f'ending this side (status 1)')
+            self.finish(1)
+
     def _check_lockstep_stall(self):
         """Raise lockstep_stalled while no valve_command of the current sample came for 5 s."""
+        if not self.p['clock_owner']:
+            self._check_owner()
         if self.progress is not None:
             self.progress.check()
             if self.protocol.waiting_for():

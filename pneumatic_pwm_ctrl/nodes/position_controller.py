@@ -9,7 +9,8 @@ change live without resetting the law's state (core.assembly.ControllerBlock).  
 (9-mode stiffness holding) takes its pressure-sum set point from
 ``stiffness.pressure_sum`` or the topic ``stiffness_setpoint`` (sensor_msgs/FluidPressure,
 Pa; other laws reject it).
-Safety (soft limits, sensor watchdog, ``~/clear_fault``): nodes/controller_base.py.
+Safety (soft limits, sensor and reference watchdogs, ``~/clear_fault``):
+nodes/controller_base.py.
 """
 
 import math
@@ -32,6 +33,10 @@ class PositionController(ControllerNode):
     def law_name(self):
         """Return the ``law`` parameter."""
         return self.p['law']
+
+    def hold_reference(self, meas):
+        """Return the hold of a silent reference: the measured position, zero derivatives."""
+        return (meas.y, 0.0, 0.0, 0.0)
 
     def _on_setpoint(self, msg):
         """Take a new P_P + P_N set point (Pa) for MBC9; reject bad values or laws."""
