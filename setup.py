@@ -105,6 +105,10 @@ data_files += _tree('config', os.path.join('share', package_name, 'config'))
 # The documents --help points to (docs/GRAPH.md, INTERFACES.md, figures, reports).
 data_files += _tree('docs', os.path.join('share', package_name, 'docs'))
 data_files.append((
+    os.path.join('share', package_name, 'launch'),
+    sorted(os.path.join('launch', f) for f in os.listdir('launch') if f.endswith('.launch.py')),
+))
+data_files.append((
     os.path.join('share', package_name, 'scripts'),
     sorted(os.path.join('scripts', f) for f in os.listdir('scripts') if f.endswith('.sh')),
 ))

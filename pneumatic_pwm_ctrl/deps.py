@@ -41,6 +41,9 @@ IMPORTS = {
     'diagnostic_msgs': Dep('diagnostic_msgs'),
     'rosgraph_msgs': Dep('rosgraph_msgs'),
     'ament_index_python': Dep('ament_index_python'),
+    'launch': Dep('launch', optional=True,
+                  note='the launch files only (launcher/launch_files.py, ros2 launch); not on '
+                       'PyPI: a ROS install brings it, pneumatic_graph does not need it'),
     'ament_flake8': Dep('ament_flake8'),
     'ament_pep257': Dep('ament_pep257'),
     # Python packages with an OS package behind the rosdep key.

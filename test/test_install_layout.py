@@ -55,7 +55,7 @@ NAMES = sorted(EXECUTABLES)
 # What the colcon build needs from the repository (copied to a temporary
 # workspace, so that colcon never crawls .venv, build/ or runs/).
 PACKAGE_FILES = ['package.xml', 'LICENSE', 'setup.py', 'setup.cfg', 'resource', 'config',
-                 'docs', 'scripts', PACKAGE]
+                 'docs', 'scripts', 'launch', PACKAGE]
 HELP_TIMEOUT = 120  # s; a first import may compile numba kernels
 BUILD_TIMEOUT = 600  # s
 
@@ -72,7 +72,7 @@ def _config_files(sub='config'):
     """Return the repository's config/ (or ``sub``/) files, relative to that directory."""
     root = REPO / sub
     return sorted(str(p.relative_to(root)) for p in root.rglob('*')
-                  if p.is_file() and not p.name.startswith('.'))
+                  if p.is_file() and not p.name.startswith('.') and '__pycache__' not in p.parts)
 
 
 def _run_help(argv, env=None, cwd=None):
@@ -142,6 +142,9 @@ def test_pip_install_is_current(pip_prefix):
         assert (share / 'config' / rel).read_bytes() == (REPO / 'config' / rel).read_bytes(), rel
     for rel in _config_files('docs'):
         assert (share / 'docs' / rel).read_bytes() == (REPO / 'docs' / rel).read_bytes(), rel
+    for rel in _config_files('launch'):          # where ros2 launch looks for them
+        assert (share / 'launch' / rel).read_bytes() == (REPO / 'launch' / rel).read_bytes(), rel
+    assert _config_files('launch'), 'no launch files'
     assert (share / 'LICENSE').read_bytes() == (REPO / 'LICENSE').read_bytes()
 
 

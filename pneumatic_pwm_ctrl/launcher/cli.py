@@ -219,26 +219,48 @@ def _check(args):
         read_param_yaml(path)
 
 
-def main(argv=None):
-    """Entry point of pneumatic_graph."""
+class RunPlan:
+    """What a run starts, decided once for pneumatic_graph and the launch files."""
+
+    def __init__(self, args, loop, bag, logdir, records, params_file, params_text, procs,
+                 env):
+        self.args, self.loop, self.bag, self.logdir = args, loop, bag, logdir
+        self.records, self.params_file, self.params_text = records, params_file, params_text
+        self.procs, self.env = procs, env
+
+    def write_files(self):
+        """Create the bag's parent and log directories and write the run's params file."""
+        os.makedirs(os.path.dirname(self.bag), exist_ok=True)
+        os.makedirs(self.logdir, exist_ok=True)
+        if self.loop.is_rig and self.args.fake_rig:
+            os.makedirs(os.path.join(self.logdir, 'fake_iio'), exist_ok=True)
+        with open(self.params_file, 'w') as f:
+            f.write(self.params_text)
+
+
+def plan_run(argv, environ=None):
+    """
+    Return the RunPlan of ``pneumatic_graph`` arguments (a list); raise ValueError.
+
+    The one place that turns the options into processes, their parameters and their
+    environment: ``main`` runs the plan under the Supervisor, the launch files
+    (launch/*.launch.py, launcher/launch_files.py) as ExecuteProcess actions.
+    """
     args = build_parser().parse_args(argv)
-    prog = 'pneumatic_graph'
     try:
         _check(args)
         loop = _loop(args)
         loop.parts_on(args.side)
         if args.composition is None:
             args.composition = plan.default_composition(loop, args.side)
-    except (ValueError, OSError) as exc:
-        print(f'{prog}: error: {exc}', file=sys.stderr)
-        return 2
+    except OSError as exc:
+        raise ValueError(str(exc)) from None
     bag = args.bag or os.path.join('runs', f"{'teleop' if args.loop == 'pair' else 'position'}"
                                            f"_{time.strftime('%Y%m%d_%H%M%S')}")
     bag = os.path.abspath(bag)
     records = args.side in ('all', plan.recorder_side(loop))
     if records and os.path.exists(bag) and not args.dry_run:
-        print(f'{prog}: error: {bag} exists', file=sys.stderr)
-        return 2
+        raise ValueError(f'{bag} exists')
     logdir = f'{bag}.logs' if records else f'{bag}.{args.side}.logs'
     duration = args.duration if args.duration is not None else (
         20.0 if args.loop == 'pair' else 0.0)
@@ -250,27 +272,36 @@ def main(argv=None):
                                [params_file] + [os.path.abspath(f) for f in args.params],
                                bag, _repo(), args.from_source, _process_options(args),
                                args.side)
-    except (FileNotFoundError, ValueError) as exc:
-        print(f'{prog}: error: {exc}', file=sys.stderr)
-        return 2
-    text = plan.params_yaml(params)
-    if args.dry_run:
-        print(f'# {params_file}\n{text}')
-        for p in procs:
-            print(' '.join(p.argv))
-        return 0
-    os.makedirs(os.path.dirname(bag), exist_ok=True)
-    os.makedirs(logdir, exist_ok=True)
-    if loop.is_rig and args.fake_rig:
-        os.makedirs(os.path.join(logdir, 'fake_iio'), exist_ok=True)
-    with open(params_file, 'w') as f:
-        f.write(text)
-    env = network_env(os.environ, args.peer)
+    except FileNotFoundError as exc:
+        raise ValueError(str(exc)) from None
+    env = network_env(dict(os.environ if environ is None else environ), args.peer)
     if args.domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(args.domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if args.from_source:
         env['PYTHONPATH'] = os.pathsep.join(filter(None, [_repo(), env.get('PYTHONPATH')]))
+    return RunPlan(args, loop, bag, logdir, records, params_file, plan.params_yaml(params),
+                   procs, env)
+
+
+def main(argv=None):
+    """Entry point of pneumatic_graph."""
+    prog = 'pneumatic_graph'
+    try:
+        run = plan_run(sys.argv[1:] if argv is None else argv)
+    except ValueError as exc:
+        print(f'{prog}: error: {exc}', file=sys.stderr)
+        return 2
+    args, loop, bag, logdir, records = run.args, run.loop, run.bag, run.logdir, run.records
+    procs, env, params_file = run.procs, run.env, run.params_file
+    duration = args.duration if args.duration is not None else (
+        20.0 if args.loop == 'pair' else 0.0)
+    if args.dry_run:
+        print(f'# {params_file}\n{run.params_text}')
+        for p in procs:
+            print(' '.join(p.argv))
+        return 0
+    run.write_files()
     what = (f'E7 pair, {args.modes} modes' if args.loop == 'pair'
             else f'{args.scenario} {args.controller}')
     if loop.is_rig:
