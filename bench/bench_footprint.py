@@ -20,9 +20,9 @@ import subprocess
 import sys
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(REPO, 'test'))  # the graph harness
+sys.path.insert(0, REPO)
 
-from harness import pick_domain_id  # noqa: E402
+from pneumatic_pwm_ctrl.launcher.harness import pick_domain_id  # noqa: E402
 
 HEAVY = ('numba', 'scipy', 'matplotlib', 'rosbags')
 PROBE = r"""

@@ -39,10 +39,9 @@ import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
-sys.path.insert(0, os.path.join(REPO, 'test'))  # the graph harness
 
-from harness import _cmdline, GraphRun  # noqa: E402
 from pneumatic_pwm_ctrl.bag import reader  # noqa: E402
+from pneumatic_pwm_ctrl.launcher.harness import _cmdline, GraphRun  # noqa: E402
 
 RTF = re.compile(r'real-time factor ([0-9.]+)')
 CPU = re.compile(r'^\S+: spin cpu ([0-9.]+) s', re.M)

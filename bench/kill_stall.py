@@ -33,14 +33,13 @@ import sys
 import tempfile
 import time
 
-from harness import GraphRun  # noqa: E402
 import numpy as np
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
-sys.path.insert(0, os.path.join(REPO, 'test'))  # the graph harness
 
 from pneumatic_pwm_ctrl.bag import reader  # noqa: E402
+from pneumatic_pwm_ctrl.launcher.harness import GraphRun  # noqa: E402
 
 KILL_EVERY = 6.0     # s between kills (respawn 0.5 s + start-up + settling)
 KILL_WINDOW = 3.0    # s after a kill searched for the longest plant gap

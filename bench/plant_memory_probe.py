@@ -34,9 +34,7 @@ def main(argv):
     from geometry_msgs.msg import WrenchStamped
     from std_msgs.msg import UInt8MultiArray
 
-    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path.insert(0, os.path.join(repo, 'test'))
-    from harness import pick_domain_id
+    from pneumatic_pwm_ctrl.launcher.harness import pick_domain_id
     from pneumatic_pwm_ctrl.nodes.plant_sim import PlantSim
     rclpy.init(domain_id=pick_domain_id())
     master = which == 'master'

@@ -43,9 +43,8 @@ import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
-sys.path.insert(0, os.path.join(REPO, 'test'))  # the graph harness
 
-from harness import GraphRun  # noqa: E402
+from pneumatic_pwm_ctrl.launcher.harness import GraphRun  # noqa: E402
 
 PLANTS = ('/master/plant_sim', '/slave/plant_sim')
 #: Counters of bad input and safety reactions reported per node when present.

@@ -23,13 +23,12 @@ import sys
 import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(REPO, 'test'))
 sys.path.insert(0, REPO)
 
-from harness import GraphRun, NetnsPair, pick_domain_id  # noqa: E402
 import numpy as np  # noqa: E402
 from pneumatic_pwm_ctrl.analysis import summary  # noqa: E402
 from pneumatic_pwm_ctrl.core.metrics import TELEOP_KEYS  # noqa: E402
+from pneumatic_pwm_ctrl.launcher.harness import GraphRun, NetnsPair, pick_domain_id  # noqa: E402
 
 #: The pair's summary metrics (the ones the scripts print), compared one by one.
 KEYS = TELEOP_KEYS

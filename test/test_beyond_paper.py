@@ -116,7 +116,7 @@ def test_stiffness_loop_holds_the_pressure_sum_on_the_e5_sine(setpoint):
 
 def test_pressure_sum_set_point_changes_live_and_refuses_bad_values():
     """MBC9's set point moves while running; NaN, out of range or a non-9-mode law fail."""
-    from pneumatic_pwm_ctrl.core.position import make_position_controller
+    from pneumatic_pwm_ctrl.core.controllers import make_position_controller
     law = make_position_controller('MBC9')
     law.set_pressure_sum(4.5e5)
     assert law.stiffness.pressure_sum == 4.5e5

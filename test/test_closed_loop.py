@@ -8,6 +8,7 @@ import sys
 import numpy as np
 from pneumatic_pwm_ctrl.analysis.sctune import REST_LIMITS
 from pneumatic_pwm_ctrl.core.experiment import run
+from pneumatic_pwm_ctrl.core.laws import PAPER_POSITION_LAWS
 from pneumatic_pwm_ctrl.core.metrics import rest_metrics
 from pneumatic_pwm_ctrl.core.scenarios import load_scenario
 import pytest
@@ -23,7 +24,7 @@ REST_RMS_MEAN_MM = REST_LIMITS['rest_rms_mean_mm']
 REST_RMS_STEP_MM = REST_LIMITS['rest_rms_mm']
 REST_PTP_MM = REST_LIMITS['rest_ptp_mm']
 REST_DRIFT_MM = REST_LIMITS['rest_drift_mm']
-LAWS = ['SC3', 'SC7', 'MBC3', 'MBC7']
+LAWS = list(PAPER_POSITION_LAWS)
 
 
 @pytest.fixture(scope='module')

@@ -967,8 +967,8 @@ def test_single_loop_bag_after_sigint(loop):
 
     The bag is not truncated, metadata.yaml's per-topic and total counts equal the
     messages read back, it holds at least what the recorder last reported receiving,
-    and the loop's topics are there.  Exit status 130 (Ctrl-C); an xfail while
-    the run summary crashes on the fuzzed messages recorded in the bag.
+    and the loop's topics are there.  Exit status 130 (Ctrl-C), and the run summary
+    of the fuzzed bag raises nothing (analysis/summary.py never fails on a bag).
     """
     rc = loop.stop()
     bag, read = _bag_complete(loop)
@@ -979,12 +979,9 @@ def test_single_loop_bag_after_sigint(loop):
 
 
 def _check_interrupted_status(graph, rc):
-    """Assert the script exited 130 after SIGINT (xfail on the known summary crash)."""
-    if rc == 1 and 'summary.py' in graph.run.stderr and 'IndexError' in graph.run.stderr:
-        pytest.xfail('the run summary (nodes/summary.py -> bag.reader.series) crashes on '
-                     'the malformed messages the fuzzer put on the recorded topics '
-                     '(IndexError), so the script exits 1, not 130; the bag is complete')
+    """Assert the script exited 130 after SIGINT, its summary printed (issue 21.8)."""
     assert rc == 130, f'{rc}\n{graph.run.stdout}\n{graph.run.stderr}'
+    assert 'Traceback' not in graph.run.stderr, graph.run.stderr
 
 
 # --- the pair ---------------------------------------------------------------------------

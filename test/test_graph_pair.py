@@ -11,9 +11,10 @@ default composition, 3 modes all in one process, the recorder included).  Checke
   modes);
 * 7 modes (the main job): the slave reaches the wall and in contact the hand force
   follows the environment force: both low-passed at 2 Hz, RMS(F_hand + F_env) < 2 N
-  and correlation(F_hand, -F_env) > 0.8.  (With the bands sized by the force step,
-  the 3-mode master's dead band of about 3.6 N is more than the literature hand pulls
-  with, so it does not reach the wall: docs/teleop_master.md.)
+  and correlation(F_hand, -F_env) > 0.8;
+* 3 modes: the slave stays off the wall (with the bands sized by the force step, the
+  3-mode master's dead band of about 3.6 N is more than the literature hand pulls
+  with: docs/teleop_master.md, docs/e7_wall_reach.md);
 * the switch counts of the graph equal the offline runner's for 3 and for 7 modes
   (whether 7 modes switch less is the paper's comparison C16: the reproduction judges
   it, docs/reproduction.md).
@@ -86,14 +87,18 @@ def test_pair_equals_offline(runs, modes):
 
 @pytest.mark.slow
 @pytest.mark.parametrize('modes', [3, 7])
-def test_pair_tracks_and_reflects_force(runs, modes):
+def test_the_slave_tracks_the_master(runs, modes):
     bag, _, _ = runs[modes]
-    ym, _, _, f_hand = _signals(bag, '/master')
+    ym, _, _, _ = _signals(bag, '/master')
+    ys, _, _, _ = _signals(bag, '/slave')
+    assert rms(ys - ym) < 2e-3, f'slave-master RMS {rms(ys - ym) * 1e3:.2f} mm'
+
+
+@pytest.mark.slow
+def test_the_seven_mode_slave_reaches_the_wall_and_the_hand_feels_it(runs):
+    bag, _, _ = runs[7]
+    _, _, _, f_hand = _signals(bag, '/master')
     ys, _, _, f_env = _signals(bag, '/slave')
-    e = ys - ym
-    assert rms(e) < 2e-3, f'slave-master RMS {rms(e) * 1e3:.2f} mm'
-    if modes == 3:
-        return
     contact = ys > WALL
     assert contact.mean() > 0.02, 'the slave never reached the wall'
     b, a = butter(2, 2.0, fs=500.0)
@@ -105,7 +110,15 @@ def test_pair_tracks_and_reflects_force(runs, modes):
 
 
 @pytest.mark.slow
-def test_seven_modes_switch_less(runs):
+def test_the_three_mode_slave_stays_off_the_wall_as_documented(runs):
+    """docs/e7_wall_reach.md: the 3-mode master stalls short of it under the default push."""
+    bag, _, _ = runs[3]
+    ys, _, _, f_env = _signals(bag, '/slave')
+    assert (ys > WALL).mean() == 0.0 and np.max(np.abs(f_env)) < 1.0
+
+
+@pytest.mark.slow
+def test_the_graph_switch_counts_equal_the_offline_runners(runs):
     graph = {m: sum(total_switches(_signals(runs[m][0], ns)[2]) for ns in ('/master', '/slave'))
              for m in (3, 7)}
     offline = {m: runs[m][1].metrics['total_switches'] for m in (3, 7)}

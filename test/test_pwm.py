@@ -53,8 +53,14 @@ def test_mode_runs_are_contiguous_and_start_with_the_last_mode():
 
 
 def test_reordering_reduces_switches_on_realistic_sequences():
-    """On random slowly varying u through the 7-mode map, ordering saves switches."""
+    """
+    On random slowly varying u through the 7-mode map, ordering saves switches.
+
+    On every sequence strictly fewer, and at least a quarter fewer in total (measured:
+    0.55-0.62 of the unordered count on each of these 20 sequences).
+    """
     rng = random.Random(1)
+    totals = [0, 0]
     for trial in range(20):
         act = Actuation(*(rng.uniform(100, 5000) for _ in range(4)), 0.0, 0.0)
         u, us = 0.0, []
@@ -69,7 +75,9 @@ def test_reordering_reduces_switches_on_realistic_sequences():
                 for _ in range(5):
                     s.step(0.0, d)
             counts.append(s.switches)
-        assert counts[0] <= counts[1]
+        assert counts[0] < counts[1], (trial, counts)
+        totals = [totals[0] + counts[0], totals[1] + counts[1]]
+    assert totals[0] <= 0.75 * totals[1], totals
 
 
 def test_switch_count_is_valve_transitions():

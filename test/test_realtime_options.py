@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 import subprocess
 import sys
+import time
 
 from harness import graph_env, pick_domain_id, read_stderr_until, sigint_and_wait
 import pytest
@@ -85,6 +86,7 @@ def test_without_a_sample_clock_the_executor_thread_runs_fifo():
     proc = _start(['--rt-priority', str(PRIORITY), '--cpus', '0', '--mlock', '--gc', 'off'])
     try:
         lines = ''.join(_read_until(proc, 'SCHED_FIFO priority'))
+        time.sleep(0.5)     # threads started from the FIFO thread meanwhile are demoted
         tids = _threads(proc.pid)
         assert len(tids) > 1, tids          # rclpy and Fast DDS threads
         assert 'sample_loop' not in [_comm(proc.pid, t) for t in tids]

@@ -54,8 +54,8 @@ def test_realtime_gate_passes_exactly_fresh_increasing_stamps(offsets_ms, now):
         if ok:
             gate.accept(t)
             last = t
-    assert 'stale' in StampGate('j', DT_NS, False, 0.05, 0.01).check(now - 60 * MS, now) \
-        or now < 60 * MS
+    later = now + 60 * MS                  # a stamp 60 ms old always exists
+    assert 'stale' in StampGate('j', DT_NS, False, 0.05, 0.01).check(later - 60 * MS, later)
 
 
 def test_gate_reasons_name_the_problem():

@@ -16,7 +16,7 @@ law brings the piston back.
 import math
 from pathlib import Path
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 import numpy as np
 from pneumatic_pwm_ctrl.core import assembly
 from pneumatic_pwm_ctrl.core.arming import supply_threshold
@@ -73,11 +73,11 @@ def test_return_drive_brings_the_piston_back_and_the_law_resumes(
     sc = _scenario(level, RETURN_WITHIN + 0.5, initial_position=y0, initial_pressure_p=p_p,
                    initial_pressure_n=p_n)
     safety = sc.build('safety')
+    # below the supply threshold the valves never arm: test_no_supply_in_the_chambers_never_arms
+    assume(max(p_p, p_n) >= supply_threshold(sc.build('rig'), sc.build('arming')))
     d = run_position(sc, law, seed).actuators['actuator'].data
     fault = d['fault']
     assert fault[0] == FAULT_CODES['soft_limit']
-    if max(p_p, p_n) < supply_threshold(sc.build('rig'), sc.build('arming')):
-        return      # never armed: test_no_supply_in_the_chambers_never_arms
     segs = _segments(fault != 0)
     assert len(segs) == 1, f'tripped again after the return: {segs}'
     start, end = segs[0]

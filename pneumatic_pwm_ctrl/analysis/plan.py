@@ -12,8 +12,9 @@ from dataclasses import dataclass
 from . import sctune
 from .ablations import FORCE_VARIANTS, LOAD_VARIANTS, SC_VARIANTS, SWEEP_VARIANTS, VARIANTS
 from .jobs import make_job
+from ..core.laws import law, PAPER_POSITION_LAWS
 
-POSITION_CONTROLLERS = ('SC3', 'SC7', 'MBC3', 'MBC7')
+POSITION_CONTROLLERS = PAPER_POSITION_LAWS
 MBC = ('MBC3', 'MBC7')
 E5_FREQS = (0.1, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
 E6_FREQS = (0.1, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5)
@@ -82,7 +83,7 @@ def experiment_jobs(exp, variant, overrides, pv, seeds, plan, sc_overrides, trac
         tr = trace and s == seeds[0]
         if exp in ('E1', 'E2', 'E3'):
             for c in controllers:
-                ov = _merge(overrides, sc_overrides if c.startswith('SC') else None)
+                ov = _merge(overrides, sc_overrides if law(c).family == 'SC' else None)
                 out.append(make_job((exp, c, variant, None, s), exp, c, s, ov, None, pv, tr))
         elif exp == 'E4':
             for c in MBC:

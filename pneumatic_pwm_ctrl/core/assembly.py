@@ -22,11 +22,13 @@ Variants (the ablations) pass their own plant class in ``factories``; nothing he
 reads a global.
 """
 
+from . import laws
 from .arming import Arming
+from .controllers import make_position_controller
 from .force import ForceController
 from .link import TeleopLink
 from .plant import PneumaticPlant
-from .position import make_position_controller, uses_pwm
+from .position import uses_pwm
 from .pwm import make_scheduler
 from .references import make_reference
 from .safety import (FAULT_CODES, GuardedLaw, ReturnDrive, SAFE_OUTPUT, soft_limit_recovery,
@@ -169,9 +171,9 @@ class ControllerBlock(Block):
     def make_law(self):
         """Return a fresh law from the current groups."""
         g = self.groups
-        if self.law_name.startswith('FORCE'):
-            return ForceController(int(self.law_name[5:]), g['force'], model_rig(g),
-                                   self.rate)
+        entry = laws.law(self.law_name)
+        if entry.family == 'FORCE':
+            return ForceController(entry.modes, g['force'], model_rig(g), self.rate)
         law = make_position_controller(self.law_name, self.rate, g.get('mbc'), g.get('sc'),
                                        model_rig(g), g.get('estimator'), g.get('stiffness'))
         if self.pressure_sum is not None:
@@ -290,7 +292,7 @@ def build(part, groups, scenario=None, factories=None):
     if kind == 'position_controller':
         return ControllerBlock(groups, params.get('law', 'MBC7'), simulated)
     if kind == 'force_controller':
-        return ControllerBlock(groups, f"FORCE{params.get('modes', 7)}", simulated)
+        return ControllerBlock(groups, laws.force_law_name(params.get('modes', 7)), simulated)
     if kind == 'pwm_scheduler':
         return SchedulerBlock(groups, params.get('mode_per_sample', False))
     if kind == 'operator_sim':

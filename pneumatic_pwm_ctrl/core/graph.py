@@ -13,6 +13,7 @@ metadata).
 
 from collections import namedtuple
 
+from .laws import POSITION_LAWS
 from .params import GROUPS
 
 #: A node-level parameter: name, default, description (units in it), read_only,
@@ -30,9 +31,8 @@ Service = namedtuple('Service', 'name type desc when')
 Service.__new__.__defaults__ = ('always',)
 
 CLOCK_MODES = ('lockstep', 'realtime')
-#: The position_controller's laws: core.position.POSITION_LAWS (not imported: plant
-#: processes read this table too; test/test_excitation.py keeps the two equal).
-LAWS = ('MBC3', 'MBC5', 'MBC7', 'MBC9', 'SC3', 'SC7', 'EXCITE')
+#: The position_controller's laws: core/laws.py (plain data, no law imported).
+LAWS = POSITION_LAWS
 
 COMMON = [
     Param('clock_mode', 'lockstep', "time base: 'lockstep' (sample by sample on /clock, "

@@ -15,6 +15,7 @@ M3|M5 (eps < s <= beta) and M2|M4 (-beta <= s < -eps), the choice by the sign of
 
 from collections import namedtuple
 
+from . import laws
 from .mapping import duty_map, PRESSURISING, ProfileSelector
 from .model import ActuatorModel, B_FLOOR
 from .params import EstimatorParams, MBCParams, RigParams, SCParams, StiffnessParams
@@ -200,22 +201,8 @@ class SwitchedController:
                              act.b3 + act.b5, profile)
 
 
-#: The position laws by name (EXCITE: the identification excitation, core/excitation.py).
-POSITION_LAWS = ('MBC3', 'MBC5', 'MBC7', 'MBC9', 'SC3', 'SC7', 'EXCITE')
-
-
-def make_position_controller(name, sample_rate=500.0, mbc=None, sc=None, model=None,
-                             estimator=None, stiffness=None):
-    """Build 'MBC3' | 'MBC5' | 'MBC7' | 'MBC9' | 'SC3' | 'SC7' | 'EXCITE' (identification)."""
-    name = name.upper()
-    if name == 'EXCITE':
-        from .excitation import IdentificationExcitation   # it builds on this module
-        return IdentificationExcitation(model, estimator, mbc, sample_rate)
-    if name in ('MBC3', 'MBC5', 'MBC7', 'MBC9'):
-        return MBCController(int(name[3]), mbc, model, estimator, sample_rate, stiffness)
-    if name in ('SC3', 'SC7'):
-        return SwitchedController(int(name[2]), sc, model, estimator, sample_rate)
-    raise ValueError(f'unknown controller {name!r}: use {", ".join(POSITION_LAWS)}')
+#: The position laws by name: core/laws.py (EXCITE: the identification excitation).
+POSITION_LAWS = laws.POSITION_LAWS
 
 
 def uses_pwm(name):
@@ -225,7 +212,7 @@ def uses_pwm(name):
     The switched laws (SC, the master force law) pick one mode per sample: their
     scheduler runs one-slot periods ("apply this mode now", MODEL.md s.5).
     """
-    return name.upper().startswith('MBC')
+    return laws.law(name).pwm
 
 
 def pwm_slots_for(name, period_slots):

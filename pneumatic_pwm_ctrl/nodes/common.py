@@ -11,6 +11,7 @@ import argparse
 import os
 import re
 import sys
+import threading
 import time
 
 from .sample_path import bus as sample_bus
@@ -551,10 +552,33 @@ def main_thread_priority(priority):
     """Run the calling (main, executor) thread at SCHED_FIFO ``priority``; say what was done."""
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        demote_other_threads()
         return f'SCHED_FIFO priority {priority} (the executor thread: no sample clock here)'
     except (ValueError, OSError) as exc:
         return (f'cannot use SCHED_FIFO priority {priority}: {exc} (needs root or '
                 f'CAP_SYS_NICE, and an rtprio limit: ulimit -r)')
+
+
+def demote_other_threads():
+    """
+    Put every thread but the calling one back to SCHED_OTHER if it runs SCHED_FIFO.
+
+    A thread inherits its creator's policy: threads that rclpy or Fast DDS start from
+    the FIFO executor thread after it was raised would run FIFO too.  spin_nodes calls
+    this again every 0.2 s for the first seconds of a run.  Returns how many it demoted.
+    """
+    me = threading.get_native_id()
+    n = 0
+    for tid in (int(t) for t in os.listdir('/proc/self/task')):
+        if tid == me:
+            continue
+        try:
+            if os.sched_getscheduler(tid) == os.SCHED_FIFO:
+                os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+                n += 1
+        except OSError:                 # ended meanwhile, or not ours to change
+            pass
+    return n
 
 
 def hold_cpu_dma_latency(us):
@@ -779,6 +803,7 @@ def spin_nodes(factories, prog, argv, opts):
         log.info(f'{prog}: {profile_note}')
         for line in process_setup(opts):
             log.info(f'{prog}: {line}')
+        sweep_until = 0.0
         if any(getattr(n, 'runs_sample_clock', False) for n in nodes):
             path.loop.start()
             for node in nodes:
@@ -789,6 +814,7 @@ def spin_nodes(factories, prog, argv, opts):
                 log.info(f'{prog}: {line}')
         elif opts.rt_priority:
             log.info(f'{prog}: {main_thread_priority(opts.rt_priority)}')
+            sweep_until = time.monotonic() + 5.0      # threads started from the FIFO one
         # EventsExecutor.spin() (rclpy 7.1 wheels) never returns and holds the GIL;
         # spinning with a timeout behaves: callbacks run, signals and stop_future end it.
         profile_env = os.environ.get('PNEUMATIC_NODE_PROFILE')
@@ -805,6 +831,8 @@ def spin_nodes(factories, prog, argv, opts):
                 if now - last_refresh > 0.2:
                     last_refresh = now
                     path.refresh_counts()
+                    if now < sweep_until:
+                        demote_other_threads()
                 while retiring:
                     code = code or path.loop.call(_retire, executor, nodes, retiring.pop())
             if failed:

@@ -12,6 +12,7 @@ nodes/controller_base.py.
 from .common import run_node
 from .controller_base import ControllerNode
 from .inputs import parse_force
+from ..core.laws import force_law_name
 
 
 class ForceControllerNode(ControllerNode):
@@ -24,7 +25,7 @@ class ForceControllerNode(ControllerNode):
 
     def law_name(self):
         """Return FORCE3 or FORCE7 from the ``modes`` parameter."""
-        return f"FORCE{self.p['modes']}"
+        return force_law_name(self.p['modes'])
 
     def hold_reference(self, meas):
         """
