@@ -36,7 +36,7 @@ rclpy.init(args=['x', '--ros-args', '-p', 'clock_mode:=realtime', '-p', 'scenari
 if kind == 'bare':
     node = rclpy.create_node('bare')
 else:
-    from pneumatic_pwm_ctrl.nodes.common import node_factory
+    from pneumatic_pwm_ctrl.nodes.node_cli import node_factory
     node = node_factory(kind)(namespace='/master')
 ex = EventsExecutor()
 ex.add_node(node)

@@ -4,7 +4,7 @@ Processes for test_sample_path_dds.py: a host of two nodes on a sample path, an 
     python sample_path_probe.py host --policy refuse|accept --duration S --out FILE
     python sample_path_probe.py outsider --duration S --out FILE
 
-The host runs a talker and a listener in one process with nodes/common.spin_nodes
+The host runs a talker and a listener in one process with nodes/spin.spin_nodes
 (the package's own process set-up: Fast DDS ignoring local endpoints, hand-over,
 loop thread); the talker publishes JointState on /probe/joint_states every 5 ms, its
 position the message's number; the listener records what reaches it and how.  The
@@ -25,7 +25,8 @@ def host(args):
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from pneumatic_pwm_ctrl.nodes.common import NodeBase, spin_nodes
+    from pneumatic_pwm_ctrl.nodes.common import NodeBase
+    from pneumatic_pwm_ctrl.nodes.spin import spin_nodes
     from pneumatic_pwm_ctrl.nodes.sample_path import bus
 
     state = {'talker': None}

@@ -1,11 +1,11 @@
 """
-When a process hosting several nodes ends its run (nodes.common._end_rule).
+When a process hosting several nodes ends its run (nodes.spin._end_rule).
 
 Fake nodes carry what the rule reads (``stop_future``, ``exit_code``, the class flags
 ``finite_run`` and ``records_run``); rclpy's Future needs no rclpy.init().
 """
 
-from pneumatic_pwm_ctrl.nodes.common import _end_rule
+from pneumatic_pwm_ctrl.nodes.spin import _end_rule
 import pytest
 from rclpy.task import Future
 

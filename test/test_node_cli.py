@@ -118,7 +118,7 @@ def test_override_sources_and_unknown(tmp_path):
 
 
 def test_unknown_override_warning_in_process(ros, tmp_path):
-    from pneumatic_pwm_ctrl.nodes.common import warn_unknown_overrides
+    from pneumatic_pwm_ctrl.nodes.node_cli import warn_unknown_overrides
     from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
     f = tmp_path / 'p.yaml'
     f.write_text('/**:\n  ros__parameters:\n    plant.load_mass: 0.0\n    mbc.omegaa: 1.0\n'

@@ -1,5 +1,5 @@
 """
-A node process's realtime options (nodes.common.process_setup, issue 11).
+A node process's realtime options (nodes.process_options.process_setup, issue 11).
 
 ``--cpus`` pins every thread of the process (rclpy's, Fast DDS's, the executor's, the
 loop thread), ``--rt-priority`` puts the loop thread (the sample clock and every

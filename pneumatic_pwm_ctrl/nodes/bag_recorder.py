@@ -64,10 +64,11 @@ import time
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp
+from .common import data_qos, NodeBase, SampleTime, set_stamp
 from .description import latched_qos
 from .params import NodeParams
 from .sample_path import bus as sample_bus
+from .spin import run_node
 from ..bag.reader import OUTSIDE_PREFIX, SET_ASIDE_KEY
 from ..bag.writer import BagError, BagWriter
 from ..core import graph as graph_spec
@@ -138,7 +139,7 @@ def message_class(msgtype):
 class BagRecorder(NodeBase, Node):
     """The bag_recorder node."""
 
-    #: A process hosting the recorder ends when the recording ends (common.spin_nodes).
+    #: A process hosting the recorder ends when the recording ends (spin.spin_nodes).
     records_run = True
 
     def __init__(self, **node_kwargs):
@@ -549,7 +550,7 @@ class BagRecorder(NodeBase, Node):
 
     def sources_finished(self):
         """
-        Every node with an end of its own in this process finished (common._end_rule).
+        Every node with an end of its own in this process finished (spin._end_rule).
 
         When every node of the run lives in this process (composition ``all``),
         nothing more can come: close the bag now instead of after ``idle_exit``.

@@ -22,7 +22,8 @@ on the whole process.
 
 import sys
 
-from .common import node_factory, parse_cli, spin_nodes
+from .node_cli import node_factory, parse_cli
+from .spin import spin_nodes
 
 
 def parse_fqn(fqn):

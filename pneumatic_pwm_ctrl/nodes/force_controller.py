@@ -9,9 +9,9 @@ their state.  Safety (soft limits, sensor and reference watchdogs, ``~/clear_fau
 nodes/controller_base.py.
 """
 
-from .common import run_node
 from .controller_base import ControllerNode
 from .inputs import parse_force
+from .spin import run_node
 from ..core.laws import force_law_name
 
 

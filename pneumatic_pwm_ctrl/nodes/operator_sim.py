@@ -10,8 +10,9 @@ operator.stiffness / damping / amplitude / frequency change live.
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime, unchecked
+from .common import data_qos, NodeBase, SampleTime, unchecked
 from .params import NodeParams
+from .spin import run_node
 from ..core.assembly import OperatorBlock
 from ..core.measurement import Measurement
 from ..core.safety import SensorBounds, StampGate

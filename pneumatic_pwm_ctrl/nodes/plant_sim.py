@@ -39,10 +39,11 @@ from rclpy.lifecycle import LifecycleNode
 from . import recorder_progress
 from .arming_node import ArmingNode
 from .command_guard import CommandSourceGuard
-from .common import (check_valves, data_qos, LockstepSlices, NodeBase, run_node,
-                     SampleTime, set_stamp, stamp_to_ns, unchecked)
+from .common import (check_valves, data_qos, LockstepSlices, NodeBase, SampleTime, set_stamp,
+                     stamp_to_ns, unchecked)
 from .description import DescriptionPublisher
 from .params import NodeParams
+from .spin import run_node
 from .startup import StartupGate
 from ..core.arming import Arming
 from ..core.assembly import PlantBlock
@@ -61,7 +62,7 @@ OWNER_GONE_AFTER = 3.0
 class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
     """The plant_sim node (see the module docstring)."""
 
-    #: Ends by itself after its duration (common.spin_nodes: the run's end rule).
+    #: Ends by itself after its duration (spin.spin_nodes: the run's end rule).
     finite_run = True
 
     def __init__(self, **node_kwargs):

@@ -15,9 +15,9 @@ nodes/controller_base.py.
 
 import math
 
-from .common import run_node
 from .controller_base import ControllerNode, DUTY_LABEL, multiarray, STATE_LABEL  # noqa: F401
 from .inputs import parse_trajectory
+from .spin import run_node
 
 
 class PositionController(ControllerNode):

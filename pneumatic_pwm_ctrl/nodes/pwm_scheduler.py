@@ -15,9 +15,10 @@ import time
 from rclpy.node import Node
 
 from .command_guard import CommandSourceGuard
-from .common import check_duty, data_qos, NodeBase, run_node
+from .common import check_duty, data_qos, NodeBase
 from .controller_base import multiarray
 from .params import NodeParams
+from .spin import run_node
 from ..core.assembly import SchedulerBlock
 from ..core.modes import is_forbidden
 from ..core.safety import CLOSED_VALVES

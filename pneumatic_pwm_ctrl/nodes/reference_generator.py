@@ -12,8 +12,9 @@ reference.* parameter (core.params.ReferenceParams, validated) rebuilds the refe
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime, unchecked
+from .common import data_qos, NodeBase, SampleTime, unchecked
 from .params import NodeParams
+from .spin import run_node
 from ..core.assembly import ReferenceBlock
 from ..core.safety import SensorBounds, StampGate
 

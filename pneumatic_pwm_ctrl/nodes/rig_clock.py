@@ -27,9 +27,9 @@ import time
 from rclpy.node import Node
 
 from . import recorder_progress
-from .common import (data_qos, LockstepSlices, NodeBase, run_node, SampleTime, set_stamp,
-                     unchecked)
+from .common import data_qos, LockstepSlices, NodeBase, SampleTime, set_stamp, unchecked
 from .params import NodeParams
+from .spin import run_node
 from .startup import StartupGate
 from ..core.lockstep import LockstepPlant
 
@@ -37,7 +37,7 @@ from ..core.lockstep import LockstepPlant
 class RigClock(LockstepSlices, NodeBase, Node):
     """The rig_clock node (see the module docstring)."""
 
-    #: Ends by itself after its duration (common.spin_nodes: the run's end rule).
+    #: Ends by itself after its duration (spin.spin_nodes: the run's end rule).
     finite_run = True
 
     def __init__(self, **node_kwargs):

@@ -37,10 +37,10 @@ import sys
 
 from rclpy.lifecycle import LifecycleNode
 
-from .common import (data_qos, NodeBase, run_node, SampleTime, set_stamp, stamp_to_ns,
-                     unchecked)
+from .common import data_qos, NodeBase, SampleTime, set_stamp, stamp_to_ns, unchecked
 from .description import DescriptionPublisher
 from .params import NodeParams
+from .spin import run_node
 from ..core.arming import Arming
 from ..core.assembly import model_rig
 from ..core.safety import protocol_sample

@@ -23,8 +23,9 @@ energy its passivity controllers dissipated (mJ).
 
 from rclpy.node import Node
 
-from .common import data_qos, NodeBase, run_node, SampleTime, set_stamp, unchecked
+from .common import data_qos, NodeBase, SampleTime, set_stamp, unchecked
 from .params import NodeParams
+from .spin import run_node
 from ..core.assembly import CoordinatorBlock
 from ..core.measurement import Measurement
 from ..core.safety import SensorBounds, StampGate

@@ -334,7 +334,8 @@ def make_node(**node_kwargs):
 
 def main(argv=None):
     """Run the valve_driver node; exit 1 at once when this machine has no usable GPIO."""
-    from .common import parse_cli, run_node
+    from .node_cli import parse_cli
+    from .spin import run_node
     argv, _ = parse_cli('valve_driver', __doc__.strip().splitlines()[0], argv)
     reason = gpio_unavailable()
     if reason:
