@@ -23,7 +23,10 @@ that long (in lockstep: and /clock has no publisher any more, so a chain waiting
 a respawned node is not taken for the end).  On close it logs ``bag closed: N
 messages on M topics`` and stores the per-topic counts of what it received as JSON
 in custom_data[COUNTS_KEY] (:func:`recorded_counts` reads them back), so the bag
-can be checked against what arrived.
+can be checked against what arrived.  The writer thread counts the entries it takes
+from the queue: a callback's one ``append`` either queued a message or did not, so a
+signal that lands inside a callback cannot leave a count without its message (what
+a full queue dropped is ``queue_dropped``).
 
 Ready handshake: with ``wait_for_nodes`` the recorder publishes ``~/ready``
 (std_msgs/String, TRANSIENT_LOCAL) once every one of those nodes is in its graph
@@ -174,7 +177,8 @@ class BagRecorder(NodeBase, Node):
         topics['/clock'] = (graph_spec.CLOCK, False)
         topics['/diagnostics'] = (graph_spec.DIAG, False)
         topics['/parameter_events'] = (graph_spec.PEV, False)
-        self.counts = {}
+        self.counts = {}            # per topic: messages seen by the callbacks (stamping)
+        self.queued = {}            # per topic: entries the writer took (COUNTS_KEY)
         self.latest = {}            # lockstep sample topic -> the latest stamp recorded (ns)
         self.subs = {}
         self._run_clock = [0]     # lockstep: the latest /clock time received (ns)
@@ -360,6 +364,7 @@ class BagRecorder(NodeBase, Node):
     def _write_loop(self):
         """Turn queued entries into CDR bytes and write them in batches."""
         queue = self.queue
+        queued = self.queued
         bag = self.bag
         conns = {}
         while True:
@@ -367,6 +372,7 @@ class BagRecorder(NodeBase, Node):
             batch = []
             while queue:
                 topic, msgtype, t_ns, c, data = queue.popleft()
+                queued[topic] = queued.get(topic, 0) + 1
                 conn = conns.get(topic)
                 try:
                     if conn is None:
@@ -539,6 +545,10 @@ class BagRecorder(NodeBase, Node):
         """Return {topic: n} of every topic that delivered at least one message."""
         return {t: n for t, n in sorted(self.counts.items()) if n}
 
+    def queued_counts(self):
+        """Return {topic: n} the writer took from the queue (recorded; after its join)."""
+        return {t: n for t, n in sorted(self.queued.items()) if n}
+
     def beside_a_loop_thread(self):
         """
         Rewrite metadata.yaml every 2 s only: the process runs a sample clock too.
@@ -590,7 +600,7 @@ class BagRecorder(NodeBase, Node):
             return
         self._writer_stop.set()
         self._writer.join(30.0)
-        counts = self.received_counts()
+        counts = self.queued_counts()
         mine = dict(self.p.values)
         params = dict(self._local_parameters())
         params.update(self.params)
