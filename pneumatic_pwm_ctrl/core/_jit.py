@@ -18,7 +18,7 @@ bit-identical runs.
 import os
 import sys
 
-_KERNELS = []          # (module name, function name, python function), in order
+_KERNELS: list = []    # (module name, function name, python function), in order
 _compiled = False
 _done = 0             # kernels compiled so far (a prefix of _KERNELS)
 

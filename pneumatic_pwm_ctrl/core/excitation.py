@@ -25,6 +25,8 @@ leaves ``EVENT_WINDOW`` of its start or the inner window ``stroke/2 - INNER_MARG
 mode on for more than ``MAX_EVENT`` s.
 """
 
+from typing import Optional
+
 import numpy as np
 
 from .modes import MODE_VALVES
@@ -54,8 +56,9 @@ class IdentificationExcitation:
     ``seed`` picks the pulse widths, gaps and phases (fixed: every run the same).
     """
 
-    def __init__(self, model: RigParams = None, estimator: EstimatorParams = None,
-                 mbc: MBCParams = None, sample_rate=500.0, seed=0):
+    def __init__(self, model: Optional[RigParams] = None,
+                 estimator: Optional[EstimatorParams] = None,
+                 mbc: Optional[MBCParams] = None, sample_rate=500.0, seed=0):
         self.model = (model or RigParams()).validate()
         self.dt = 1.0 / sample_rate
         self.hold_law = MBCController(7, mbc, self.model, estimator, sample_rate)

@@ -20,7 +20,7 @@ from concurrent.futures import as_completed, ProcessPoolExecutor
 import multiprocessing
 import os
 
-_SHARED = {}          # worker side: token -> shared object of the pool's initializer
+_SHARED: dict = {}    # worker side: token -> shared object of the pool's initializer
 
 
 def _init_worker(token, shared):

@@ -40,6 +40,8 @@ resolution at 500 Hz: a force error below eps is not corrected (docs/teleop_mast
 measures what that does to a soft hand).
 """
 
+from typing import Optional
+
 from .mapping import PRESSURISING, ProfileSelector
 from .model import ActuatorModel
 from .params import ForceParams, RigParams
@@ -92,7 +94,8 @@ class ForceController:
     #: The parameter groups of the law itself (besides its model rig).
     PARAM_GROUPS = ('force',)
 
-    def __init__(self, n_modes=7, params: ForceParams = None, model: RigParams = None,
+    def __init__(self, n_modes=7, params: Optional[ForceParams] = None,
+                 model: Optional[RigParams] = None,
                  sample_rate=500.0):
         if n_modes not in (3, 7):
             raise ValueError(f'force control supports 3 or 7 modes, not {n_modes}')
@@ -106,7 +109,7 @@ class ForceController:
         self.selector = ProfileSelector('E1')
         self.set_params(force=params, model=self.model.params)
 
-    def set_params(self, force: ForceParams = None, model: RigParams = None):
+    def set_params(self, force: Optional[ForceParams] = None, model: Optional[RigParams] = None):
         """
         Take new gains and bands (force) or model rig; the filter state stays.
 

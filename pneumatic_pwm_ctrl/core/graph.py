@@ -11,24 +11,41 @@ descriptions, sources and whether they may change while running, from the field
 metadata).
 """
 
-from collections import namedtuple
+from typing import Any, NamedTuple, Optional
 
 from .laws import POSITION_LAWS
 from .params import GROUPS
 
-#: A node-level parameter: name, default, description (units in it), read_only,
-#: range (lo, hi) or None, allowed string values or None.
-Param = namedtuple('Param', 'name default desc read_only range choices')
-Param.__new__.__defaults__ = (False, None, None)
 
-#: A topic endpoint: relative or absolute name, message type, direction
-#: ('pub' | 'sub'), rate and when it exists.
-Topic = namedtuple('Topic', 'name type direction rate when')
-Topic.__new__.__defaults__ = ('always',)
+class Param(NamedTuple):
+    """A node-level parameter (units in ``desc``; ``range`` (lo, hi) or None)."""
 
-#: A service of a node: relative or private name, type, what it does, when it exists.
-Service = namedtuple('Service', 'name type desc when')
-Service.__new__.__defaults__ = ('always',)
+    name: str
+    default: Any
+    desc: str
+    read_only: bool = False
+    range: Optional[tuple] = None  # noqa: A003 - the field name the tables use
+    choices: Optional[tuple] = None
+
+
+class Topic(NamedTuple):
+    """A topic endpoint: relative or absolute name, type, 'pub' | 'sub', rate, when."""
+
+    name: str
+    type: str  # noqa: A003 - the field name the tables and docs use
+    direction: str
+    rate: str
+    when: str = 'always'
+
+
+class Service(NamedTuple):
+    """A service of a node: relative or private name, type, what it does, when."""
+
+    name: str
+    type: str  # noqa: A003 - the field name the tables and docs use
+    desc: str
+    when: str = 'always'
+
 
 CLOCK_MODES = ('lockstep', 'realtime')
 #: The position_controller's laws: core/laws.py (plain data, no law imported).

@@ -15,6 +15,7 @@ conductance of its own valve (b2: U1, b3: U2, b4: U4, b5: U3).
 """
 
 from collections import namedtuple
+from typing import Optional
 
 from . import flow
 from .params import RigParams
@@ -29,7 +30,7 @@ B_FLOOR = 1e-6
 class ActuatorModel:
     """Evaluate the controller's model of one actuator each sample (MODEL.md s.3)."""
 
-    def __init__(self, params: RigParams = None):
+    def __init__(self, params: Optional[RigParams] = None):
         self.set_params(params or RigParams())
 
     def set_params(self, params: RigParams):

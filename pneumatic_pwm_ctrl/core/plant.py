@@ -24,6 +24,7 @@ End stops are hard: the position is clamped and the velocity into the stop zeroe
 """
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -201,7 +202,8 @@ class PneumaticPlant:
     ``measure(t)`` reads the sensors (seeded noise, drawn in a fixed order).
     """
 
-    def __init__(self, rig: RigParams = None, params: PlantParams = None, seed: int = 0):
+    def __init__(self, rig: Optional[RigParams] = None, params: Optional[PlantParams] = None,
+                 seed: int = 0):
         compile_kernels()
         self.rig = (rig or RigParams()).validate()
         self.params = (params or PlantParams()).validate()
@@ -214,13 +216,13 @@ class PneumaticPlant:
         self.x = np.array([p.initial_position, 0.0, *initial_pressures(self.rig, p), 0.0, 0.0])
         self._commanded = [0, 0, 0, 0]
         self._effective = np.zeros(4)
-        self._edges = []          # pending (t_effective, seq, valve index, opening), sorted
+        self._edges: list = []    # pending (t_effective, seq, valve index, opening), sorted
         self._seq = 0             # edge order among equal times: the order they were made
         self._f_ext = 0.0
         self.valve_switches = 0   # effective (delayed) valve transitions so far
         self.open_time = [0.0, 0.0, 0.0, 0.0]   # full-open-equivalent s each valve was open
         self._rng = np.random.default_rng(seed)
-        self._noise_block = []    # pre-drawn standard normal rows, one per measure()
+        self._noise_block: list = []    # pre-drawn standard normal rows, one per measure()
 
     @classmethod
     def with_values(cls, seed=0, **values):
@@ -230,7 +232,7 @@ class PneumaticPlant:
         plant = PlantParams.from_dict({k: v for k, v in values.items() if k not in rig_names})
         return cls(rig, plant, seed)
 
-    def set_params(self, rig: RigParams = None, params: PlantParams = None):
+    def set_params(self, rig: Optional[RigParams] = None, params: Optional[PlantParams] = None):
         """
         Take new rig and/or plant parameters while running; the state stays as it is.
 
@@ -370,7 +372,7 @@ class PneumaticPlant:
                 r.area_n * (r.stroke / 2 - y) + r.dead_volume_n)
 
 
-_warm = []
+_warm: list = []
 
 
 def warm_up():

@@ -14,6 +14,7 @@ M3|M5 (eps < s <= beta) and M2|M4 (-beta <= s < -eps), the choice by the sign of
 """
 
 from collections import namedtuple
+from typing import Optional
 
 from . import laws
 from .mapping import duty_map, PRESSURISING, ProfileSelector
@@ -85,9 +86,10 @@ class MBCController:
     #: The parameter groups of the law itself (besides its model rig).
     PARAM_GROUPS = ('mbc', 'stiffness')
 
-    def __init__(self, n_modes=7, params: MBCParams = None, model: RigParams = None,
-                 estimator: EstimatorParams = None, sample_rate=500.0,
-                 stiffness: StiffnessParams = None):
+    def __init__(self, n_modes=7, params: Optional[MBCParams] = None,
+                 model: Optional[RigParams] = None,
+                 estimator: Optional[EstimatorParams] = None, sample_rate=500.0,
+                 stiffness: Optional[StiffnessParams] = None):
         if n_modes not in (3, 5, 7, 9):
             raise ValueError(f'MBC supports 3, 5, 7 or 9 modes, not {n_modes}')
         self.n_modes = n_modes
@@ -98,8 +100,8 @@ class MBCController:
             self.stiffness = StiffnessMapping(self.surface.model, stiffness or StiffnessParams())
         self.set_params(mbc=params or MBCParams())
 
-    def set_params(self, mbc: MBCParams = None, model: RigParams = None,
-                   stiffness: StiffnessParams = None):
+    def set_params(self, mbc: Optional[MBCParams] = None, model: Optional[RigParams] = None,
+                   stiffness: Optional[StiffnessParams] = None):
         """Take new gains (mbc), model rig or stiffness parameters; the state stays."""
         if mbc is not None:
             self.params = mbc.validate()
@@ -171,8 +173,9 @@ class SwitchedController:
     #: The parameter groups of the law itself (besides its model rig).
     PARAM_GROUPS = ('sc',)
 
-    def __init__(self, n_modes=7, params: SCParams = None, model: RigParams = None,
-                 estimator: EstimatorParams = None, sample_rate=500.0):
+    def __init__(self, n_modes=7, params: Optional[SCParams] = None,
+                 model: Optional[RigParams] = None,
+                 estimator: Optional[EstimatorParams] = None, sample_rate=500.0):
         if n_modes not in (3, 7):
             raise ValueError(f'SC supports 3 or 7 modes, not {n_modes}')
         self.n_modes = n_modes
@@ -181,7 +184,7 @@ class SwitchedController:
         self.selector = ProfileSelector('E1')
         self.set_params(sc=params)
 
-    def set_params(self, sc: SCParams = None, model: RigParams = None):
+    def set_params(self, sc: Optional[SCParams] = None, model: Optional[RigParams] = None):
         """Take new thresholds and gains (sc) or model rig; the state stays."""
         if sc is not None:
             self.params = sc.validate()

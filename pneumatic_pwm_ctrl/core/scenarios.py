@@ -19,6 +19,7 @@ import copy
 from dataclasses import dataclass, field, replace
 import math
 import os
+from typing import Optional
 
 import yaml
 
@@ -43,10 +44,10 @@ class Scenario:
     description: str
     kind: str                      # 'position' or 'teleop'
     duration: float                # s
-    amplitude: float               # m, the denominator of the RMS % (None: from reference)
-    reference: dict = None         # make_reference() spec, position scenarios
+    amplitude: Optional[float]     # m, the denominator of the RMS % (None: from reference)
+    reference: Optional[dict] = None   # make_reference() spec, position scenarios
     params: dict = field(default_factory=dict)
-    disturbance: dict = None       # external force on the piston: {kind: step, time, force}
+    disturbance: Optional[dict] = None   # external force on the piston: {kind: step, time, force}
 
     def with_overrides(self, groups):
         """Return a copy with group overrides merged on top (later wins)."""

@@ -17,6 +17,8 @@ actuator, ``K = k (A_P^2 P_P / V_P + A_N^2 P_N / V_N)``, grows with the pressure
 so holding Sigma holds the actuator's stiffness.
 """
 
+from typing import Optional
+
 from .model import mode_jerks
 from .modes import MODE_VALVES
 from .params import StiffnessParams
@@ -38,7 +40,7 @@ def pressure_sum_for_stiffness(model, stiffness, y=0.0):
 class StiffnessMapping:
     """Pick the two-mode duty of the nine modes that also steers P_P + P_N."""
 
-    def __init__(self, model, params: StiffnessParams = None):
+    def __init__(self, model, params: Optional[StiffnessParams] = None):
         self.model = model            # the law's ActuatorModel (shared, not copied)
         self._pair = None
         self.set_params(params or StiffnessParams())
