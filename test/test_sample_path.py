@@ -139,14 +139,16 @@ def test_wrapped_callbacks_keep_their_arity_and_wrap_once(loop):
 def test_ticks_keep_absolute_deadlines(loop):
     period = 0.005
     stamps = []
+    t_add = time.monotonic_ns()             # the grid starts at or after this
     loop.call(loop.add_tick, period, lambda: stamps.append(time.monotonic_ns()))
     time.sleep(0.3)
     loop.call(loop.remove_tick, loop.ticks[0])
     n = len(stamps)
     assert 0.3 / period * 0.6 <= n <= 0.3 / period + 2
-    # Absolute deadlines: the k-th tick is never earlier than start + k periods.
-    t0 = stamps[0]
-    assert all(t >= t0 + k * period * 1e9 - 1e3 for k, t in enumerate(stamps))
+    # Absolute deadlines: the k-th tick is never earlier than the grid's start + k
+    # periods (a late tick does not pull the later ones early; an overrun skips).
+    # Measured from the grid, not from the first tick, which may itself be late.
+    assert all(t >= t_add + k * period * 1e9 - 1e3 for k, t in enumerate(stamps))
     stats = loop.stats()
     assert stats['cycles'] == n and float(stats['cycle_exec_p99_us']) >= 0
 
