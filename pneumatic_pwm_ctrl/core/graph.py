@@ -85,6 +85,12 @@ SIMULATED_PLANT = Param('simulated_plant', False,
 DIAG_TOPIC = Topic('/diagnostics', DIAG, 'pub', '1 Hz')
 BOOL = 'std_msgs/msg/Bool'
 ESTOP_TOPIC = Topic('/emergency_stop', BOOL, 'sub', 'on demand (true: latch M1)')
+#: A plant that ends its run as planned says so once; the watchdogs of the nodes in
+#: other processes stand down on it (nodes/spin.py does the same inside a process).
+RUN_END = 'std_msgs/msg/Empty'
+RUN_END_PUB = Topic('/run_end', RUN_END, 'pub', 'once, when the plant ends its run as planned')
+RUN_END_SUB = Topic('/run_end', RUN_END, 'sub', 'once: the run ended as planned, the '
+                    'watchdogs stand down')
 TRANSITION_TOPIC = Topic('~/transition_event', 'lifecycle_msgs/msg/TransitionEvent', 'pub',
                          'on each lifecycle transition', 'lifecycle node')
 AUTO_ARM_SIM = Param('auto_arm', True, 'arm (lifecycle activate) by itself at the first '
@@ -131,6 +137,7 @@ NODES = {
             Topic('pressure_n', FP, 'pub', SAMPLE),
             Topic('load_cell', WS, 'pub', SAMPLE),
             Topic('robot_description', 'std_msgs/msg/String', 'pub', DESCRIPTION),
+            RUN_END_PUB,
             Topic('valve_command', U8, 'sub', SAMPLE),
             Topic('external_force', WS, 'sub', SAMPLE),
             Topic('/clock', CLOCK, 'pub', SAMPLE, 'lockstep, clock owner'),
@@ -164,6 +171,7 @@ NODES = {
             Topic('stiffness_setpoint', FP, 'sub', 'on change (MBC9: P_P + P_N set point, Pa)'),
             Topic('duty_cycle', F64, 'pub', SAMPLE),
             Topic('controller_state', F64, 'pub', SAMPLE, 'publish_state'),
+            RUN_END_SUB,
             DIAG_TOPIC,
         ],
     },
@@ -183,6 +191,7 @@ NODES = {
             Topic('force_reference', WS, 'sub', SAMPLE),
             Topic('duty_cycle', F64, 'pub', SAMPLE),
             Topic('controller_state', F64, 'pub', SAMPLE, 'publish_state'),
+            RUN_END_SUB,
             DIAG_TOPIC,
         ],
     },
@@ -199,6 +208,7 @@ NODES = {
         'topics': [
             Topic('duty_cycle', F64, 'sub', SAMPLE),
             Topic('valve_command', U8, 'pub', SAMPLE),
+            RUN_END_SUB,
             DIAG_TOPIC,
         ],
     },

@@ -240,6 +240,23 @@ class NodeBase:
     #: process finished its duration): the sample watchdogs stand down (spin._end_rule).
     run_ended = False
 
+    def watch_run_end(self):
+        """
+        Stand this node's watchdogs down once a plant says its run ended (/run_end).
+
+        A plant that ends as planned publishes /run_end (std_msgs/Empty) once; in its
+        own process the end rule (nodes/spin.py) stands the nodes down directly, in
+        the others this subscription does, before the silence that follows can look
+        like a fault.
+        """
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Empty
+
+        def ended(_msg):
+            self.run_ended = True
+        self.create_subscription(Empty, '/run_end', ended,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+
     def setup_common(self, hardware_id=''):
         """Create the diagnostics publisher and its timer (every DIAG_PERIOD s)."""
         from diagnostic_msgs.msg import DiagnosticArray

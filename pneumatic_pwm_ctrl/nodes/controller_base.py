@@ -91,6 +91,7 @@ class ControllerNode(NodeBase, Node):
         self.m_state = multiarray(STATE_LABEL, 7, Float64MultiArray)
         self.publish_state = self.p['publish_state']
         self.counters.update(safe_samples=0, law_resets=0, reference_holds=0)
+        self.watch_run_end()
         self.inputs = ActuatorInputs(self, qos, reference_type, reference_topic,
                                      parse_reference, self._on_sample, self.lockstep,
                                      safety, g['rig'].stroke, self.dt)

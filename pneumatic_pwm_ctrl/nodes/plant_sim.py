@@ -161,6 +161,10 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         self.m_lc = unchecked(WrenchStamped())
         self.m_clock = unchecked(Clock())
         self.description = DescriptionPublisher(self, self.block.groups['rig'])
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Empty
+        self._run_end = self.create_publisher(
+            Empty, '/run_end', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         if self.lockstep:
             if self.p['clock_owner']:
                 self.pub_clock = self.sample_publisher(Clock, '/clock', qos)
@@ -180,13 +184,17 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
             self.m_pp.variance = self.m_pn.variance = changes['plant'].pressure_noise ** 2
 
     def finish(self, code=0):
-        """Log the real-time factor of the run, then stop."""
+        """Log the real-time factor of the run, say /run_end if it ended as planned, stop."""
         if self._run_started is not None and not self.stop_future.done():
             wall = time.monotonic() - self._run_started
             sim = self.k * self.dt
             self.rtf = sim / wall if wall > 0 else float('nan')
             self.get_logger().info(f'done: {self.k} samples, {sim:.3f} s simulated in '
                                    f'{wall:.3f} s wall (real-time factor {self.rtf:.2f})')
+        run_end = getattr(self, '_run_end', None)
+        if code == 0 and run_end is not None and not self.stop_future.done():
+            from std_msgs.msg import Empty
+            run_end.publish(Empty())
         super().finish(code)
 
     @property

@@ -39,6 +39,7 @@ class PwmSchedulerNode(NodeBase, Node):
         mode = self.p['clock_mode']
         self.lockstep = mode == 'lockstep'
         self.block = self._make_block()
+        self.watch_run_end()
         self.dt = self.p.groups['sampling'].period
         qos = data_qos(mode)
         self.pub = self.sample_publisher(UInt8MultiArray, 'valve_command', qos)
