@@ -182,7 +182,7 @@ def test_reference_watchdog_states_follow_the_reference_age(timeout, hold, ages)
     t, since = 0.0, None
     for k, age in enumerate(sorted(ages)):        # one silence that grows
         t = 10.0 + age
-        ref, state = wd.step(t, 10.0, ('fresh',), ('hold', k))
+        ref, state = wd.step(t, 10.0, ('fresh',), lambda k=k: ('hold', k))
         if t - 10.0 <= timeout:
             assert (ref, state) == (('fresh',), '')
             continue

@@ -409,10 +409,11 @@ class ReferenceWatchdog:
     """
     What a controller does when its reference stream goes silent (realtime).
 
-    ``step(t, t_ref, ref, hold_value)`` once per sample, on the sample clock (s):
+    ``step(t, t_ref, ref, hold, *args)`` once per sample, on the sample clock (s):
     ``t_ref`` is the stamp of the newest reference, ``ref`` that reference and
-    ``hold_value`` what the law should track instead (the position law: the measured
-    position with zero derivatives).  Returns (reference to use, state):
+    ``hold(*args)`` what the law should track instead (the position law: the measured
+    position with zero derivatives), called only at a silence's first sample, so a
+    fresh sample costs one comparison.  Returns (reference to use, state):
 
     - the reference is at most ``timeout`` s old (``safety.reference_timeout``):
       ``ref`` as it is, state '';
@@ -438,14 +439,14 @@ class ReferenceWatchdog:
                              f'hold {hold!r} s >= 0')
         self.timeout, self.hold = float(timeout), float(hold)
 
-    def step(self, t, t_ref, ref, hold_value):
+    def step(self, t, t_ref, ref, hold, *args):
         """Return (reference, state) for the sample at t; see the class docstring."""
         if t - t_ref <= self.timeout:
             self.since = None
             return ref, ''
         if self.since is None:
             self.since = t
-            self.held = hold_value
+            self.held = hold(*args)
             self.holds += 1
         if t - self.since <= self.hold:
             return self.held, 'reference_hold'

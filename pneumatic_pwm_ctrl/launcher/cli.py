@@ -223,8 +223,9 @@ class RunPlan:
     """What a run starts, decided once for pneumatic_graph and the launch files."""
 
     def __init__(self, args, loop, bag, logdir, records, params_file, params_text, procs,
-                 env):
+                 env, duration):
         self.args, self.loop, self.bag, self.logdir = args, loop, bag, logdir
+        self.duration = duration        # s (0: the scenario's)
         self.records, self.params_file, self.params_text = records, params_file, params_text
         self.procs, self.env = procs, env
 
@@ -281,7 +282,7 @@ def plan_run(argv, environ=None):
     if args.from_source:
         env['PYTHONPATH'] = os.pathsep.join(filter(None, [_repo(), env.get('PYTHONPATH')]))
     return RunPlan(args, loop, bag, logdir, records, params_file, plan.params_yaml(params),
-                   procs, env)
+                   procs, env, duration)
 
 
 def main(argv=None):
@@ -293,9 +294,7 @@ def main(argv=None):
         print(f'{prog}: error: {exc}', file=sys.stderr)
         return 2
     args, loop, bag, logdir, records = run.args, run.loop, run.bag, run.logdir, run.records
-    procs, env, params_file = run.procs, run.env, run.params_file
-    duration = args.duration if args.duration is not None else (
-        20.0 if args.loop == 'pair' else 0.0)
+    procs, env, params_file, duration = run.procs, run.env, run.params_file, run.duration
     if args.dry_run:
         print(f'# {params_file}\n{run.params_text}')
         for p in procs:

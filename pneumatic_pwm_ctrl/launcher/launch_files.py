@@ -126,7 +126,7 @@ def actions_of(launch_file, values, environ=None):
     from .cli import plan_run
     run = plan_run(graph_argv(launch_file, values), environ)
     run.write_files()
-    processes, ends, plants = [], set(), set()
+    processes, plants = [], set()
     recorders = {proc.label for proc in run.procs if proc.is_recorder}
     for proc in run.procs:
         log = os.path.join(run.logdir, f'{proc.label}.log')
@@ -136,7 +136,7 @@ def actions_of(launch_file, values, environ=None):
             env=dict(run.env), output='log', sigterm_timeout='10', sigkill_timeout='5'))
         if proc.has_plant:
             plants.add(proc.label)
-    ends |= recorders or plants          # the run is over once these exited
+    ends = recorders or plants           # the run is over once these exited
     left = set(ends)
 
     def _on_exit(event, context, label):

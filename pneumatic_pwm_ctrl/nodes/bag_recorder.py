@@ -541,10 +541,6 @@ class BagRecorder(NodeBase, Node):
             return 1, 'unusable stamps replaced by the run clock'
         return super().diagnostic_level()
 
-    def received_counts(self):
-        """Return {topic: n} of every topic that delivered at least one message."""
-        return {t: n for t, n in sorted(self.counts.items()) if n}
-
     def queued_counts(self):
         """Return {topic: n} the writer took from the queue (recorded; after its join)."""
         return {t: n for t, n in sorted(self.queued.items()) if n}

@@ -81,6 +81,7 @@ class ControllerNode(NodeBase, Node):
         self.watchdog = Watchdog(safety.sensor_timeout)
         self.ref_watchdog = ReferenceWatchdog(safety.reference_timeout,
                                               safety.reference_hold)
+        self._ref_state = ''
         self._warn_model_stroke()
         qos = data_qos(mode)
         self.pub_duty = self.sample_publisher(Float64MultiArray, 'duty_cycle', qos)
@@ -156,23 +157,22 @@ class ControllerNode(NodeBase, Node):
         if self.lockstep or self.run_ended:
             return ref, ''
         wd = self.ref_watchdog
-        was = wd.since
         ref, state = wd.step(t, self.clock.seconds(self.inputs.ref_stamp), ref,
-                             self.hold_reference(meas) if wd.since is None else None)
-        if state == '':
-            if was is not None:
+                             self.hold_reference, meas)
+        if state != self._ref_state:          # faults change on transitions only
+            self._ref_state = state
+            if state != 'reference_hold':
                 self.clear_fault('reference_hold')
-                if 'no_reference' in self.faults:
-                    self.clear_fault('no_reference')
-                    self.guard.invalidate()          # fresh law state after the M1
-        elif state == 'reference_hold':
-            self.counters['reference_holds'] = wd.holds
-            self.set_fault('reference_hold', f'no reference for more than {wd.timeout:.3f} s: '
-                           f'holding the measured state for {wd.hold:g} s')
-        else:
-            self.clear_fault('reference_hold')
-            self.set_fault('no_reference', f'no reference for more than '
-                           f'{wd.timeout + wd.hold:.3f} s: duty M1')
+            if state != 'no_reference':
+                self.clear_fault('no_reference')   # the law restarts: _on_sample invalidated it
+            if state == 'reference_hold':
+                self.counters['reference_holds'] = wd.holds
+                self.set_fault('reference_hold', f'no reference for more than '
+                               f'{wd.timeout:.3f} s: holding the measured state for '
+                               f'{wd.hold:g} s')
+            elif state == 'no_reference':
+                self.set_fault('no_reference', f'no reference for more than '
+                               f'{wd.timeout + wd.hold:.3f} s: duty M1')
         return ref, state
 
     def _on_sample(self, t_ns):

@@ -106,7 +106,8 @@ class ActuatorInputs:
                 self.done = t_ns
                 self.on_sample(t_ns)
         elif which == JS:
-            sensors = min(self.stamps[:REF])
+            s = self.stamps
+            sensors = min(s[JS], s[PP], s[PN], s[LC])     # no slice per sample
             if self.ref is None or sensors < 0 or t_ns - sensors > self.max_age_ns:
                 self.node.counters.inc('incomplete_samples')
                 return
