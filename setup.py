@@ -134,7 +134,7 @@ setup(
         'rich',
     ],
     extras_require={
-        # pneumatic_identify --dask / pneumatic_reproduce --dask (core/executors.py)
+        # pneumatic_identify --dask / pneumatic_reproduce --dask (core/loop/executors.py)
         'dask': ['dask[distributed]'],
     },
     zip_safe=True,

@@ -1,5 +1,5 @@
 """
-Throughput of the batch path (core/batch.py) across a population.
+Throughput of the batch path (core/loop/batch.py) across a population.
 
 Issue 16 asks for >= 2000 simulated seconds per wall second.
 
@@ -21,9 +21,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
-from pneumatic_pwm_ctrl.core.batch import (parameter_arrays, simulate_full,  # noqa: E402
-                                           simulate_pressures)
-from pneumatic_pwm_ctrl.core.executors import make_executor  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop.batch import (parameter_arrays, simulate_full,  # noqa: E402
+                                                simulate_pressures)
+from pneumatic_pwm_ctrl.core.loop.executors import make_executor  # noqa: E402
 from pneumatic_pwm_ctrl.core.params import PlantParams, RigParams  # noqa: E402
 from pneumatic_pwm_ctrl.ident.rigs import draw_rig, groups_of, record_of, run_rig  # noqa: E402
 

@@ -18,8 +18,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pneumatic_pwm_ctrl.core.experiment import run  # noqa: E402
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop.experiment import run  # noqa: E402
 
 
 def main():

@@ -22,10 +22,10 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pneumatic_pwm_ctrl.core.experiment import run  # noqa: E402
-from pneumatic_pwm_ctrl.core.model import ActuatorModel  # noqa: E402
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario, Scenario  # noqa: E402
-from pneumatic_pwm_ctrl.core.stiffness import pneumatic_stiffness  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario, Scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.laws.model import ActuatorModel  # noqa: E402
+from pneumatic_pwm_ctrl.core.laws.stiffness import pneumatic_stiffness  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop.experiment import run  # noqa: E402
 
 CONFIGS = (
     ('MBC7 plain', 'MBC7', {}),

@@ -17,8 +17,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pneumatic_pwm_ctrl.core.experiment import run  # noqa: E402
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop.experiment import run  # noqa: E402
 
 STEPS = (2.5e-6, 1e-5, 2.5e-5, 5e-5, 1e-4, 2e-4)
 

@@ -15,8 +15,8 @@ master no longer moves).  Deterministic:
 import argparse
 
 import numpy as np
-from pneumatic_pwm_ctrl.core.experiment import run
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run
 
 
 def _one(law, depth, seed):

@@ -8,7 +8,7 @@ Usage: python bench/estimator_scan.py [--source differentiation|force_balance|bo
 The laws need y' and y'' from the sensors.  For each velocity cutoff (Butterworth on
 the position before the first difference) and acceleration cutoff (Butterworth on
 y''; 0 = none) this prints, for MBC3 and MBC7 (seed means): E1 RMS error, TNSS and
-mean overshoot, the error at rest on E1 (core.metrics.rest_metrics: worst RMS,
+mean overshoot, the error at rest on E1 (core.experiments.metrics.rest_metrics: worst RMS,
 worst peak-to-peak and worst drift over the last 1 s of each step), and the E5 RMS
 (20 mm sine at 1.5 Hz).  Filter lag destabilises the w_p = 60 rad/s surface into a
 ~15 Hz limit cycle (high TNSS, overshoot, rest p-p); too little filtering lets the
@@ -24,9 +24,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pneumatic_pwm_ctrl.core.experiment import run  # noqa: E402
-from pneumatic_pwm_ctrl.core.metrics import rest_metrics  # noqa: E402
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.metrics import rest_metrics  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop.experiment import run  # noqa: E402
 
 
 def cell(source, vel, acc, controller, seeds):

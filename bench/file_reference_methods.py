@@ -25,8 +25,9 @@ import os
 import tempfile
 
 import numpy as np
-from pneumatic_pwm_ctrl.core import assembly, experiment
-from pneumatic_pwm_ctrl.core.scenarios import SCENARIOS
+from pneumatic_pwm_ctrl.core.experiments.scenarios import SCENARIOS
+from pneumatic_pwm_ctrl.core.loop import assembly
+from pneumatic_pwm_ctrl.core.loop import experiment
 
 AMPLITUDE = 0.015
 

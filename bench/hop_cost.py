@@ -20,7 +20,7 @@ std_msgs/Float64MultiArray of the duty cycle):
   one EventsExecutor in one process (a composed process), and the two nodes in two
   processes (one process per node): publish + wake-up + conversion + callback.
 
-The graph's hop count per sample comes from core.graph (the topics each node
+The graph's hop count per sample comes from core.loop.graph (the topics each node
 publishes every sample), so the cost of a sample is the per-hop cost times that.
 """
 
@@ -212,9 +212,9 @@ def _pingpong_remote(node, msg, n, ctx):
 
 
 def hops_per_sample():
-    """Return {loop: number of messages published per sample} from core.graph."""
-    from pneumatic_pwm_ctrl.core import graph
-    from pneumatic_pwm_ctrl.core.loop import position_loop, teleop_pair
+    """Return {loop: number of messages published per sample} from core.loop.graph."""
+    from pneumatic_pwm_ctrl.core.loop import graph
+    from pneumatic_pwm_ctrl.core.loop.wiring import position_loop, teleop_pair
     out = {}
     for name, lp in (('position_loop', position_loop('MBC7')), ('pair', teleop_pair(7))):
         n = 0

@@ -23,7 +23,7 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
-from pneumatic_pwm_ctrl.core.executors import make_executor  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop.executors import make_executor  # noqa: E402
 from pneumatic_pwm_ctrl.ident.rigs import evaluate_rig  # noqa: E402
 
 COLS = ('conductance_1', 'conductance_2', 'conductance_3', 'conductance_4', 'critical_ratio',

@@ -10,9 +10,9 @@ runs would be a wrong default.
 """
 
 import numpy as np
-from pneumatic_pwm_ctrl.core.experiment import run_position, run_teleop
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run_position, run_teleop
 from pneumatic_pwm_ctrl.core.params import RigParams, SafetyParams
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
 
 
 def main():

@@ -4,7 +4,7 @@ E7 against the one-way delay of the master-slave link, with and without TDPA.
 Usage: python bench/teleop_delay.py [--delays LIST] [--seeds LIST] [--schemes LIST]
            [--modes 3|7] [--json FILE] [--figure FILE] [--traces FILE]
 
-Runs the offline runner (core.experiment.run, the same blocks and link as the
+Runs the offline runner (core.loop.experiment.run, the same blocks and link as the
 graph) on E7 with ``teleop.delay`` = each one-way delay (s; default 0 to 0.2 s in
 10 ms steps, 2 ms steps below 10 ms, then 0.25 and 0.3), each scheme
 (``teleop.passivity``, then ``/field=value`` overrides of the teleop group; default none, tdpa and
@@ -63,10 +63,10 @@ import numpy as np
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
 
-from pneumatic_pwm_ctrl.core import experiment  # noqa: E402
-from pneumatic_pwm_ctrl.core.loop import loop_for  # noqa: E402
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario  # noqa: E402
-from pneumatic_pwm_ctrl.core.teleop import OperatorIntent  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop import experiment  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop.wiring import loop_for  # noqa: E402
+from pneumatic_pwm_ctrl.core.teleop.operator import OperatorIntent  # noqa: E402
 
 FORCE_RATIO = 1.5
 GROWTH_MAX = 2.0

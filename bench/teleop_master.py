@@ -4,13 +4,13 @@ The master force loop on E7 (issue 14): before / after, 3 and 7 modes, hand sens
     python bench/teleop_master.py [--seeds 0 1 2] [--sweep-seeds 0 1] [--jobs 2]
                                   [--out docs/teleop_master.md] [--figures docs/figures]
 
-Runs the offline E7 pair (core.experiment.run) for the named variants below with 3 and
+Runs the offline E7 pair (core.loop.experiment.run) for the named variants below with 3 and
 7 modes, the one-at-a-time sweep of the operator's hand (mass, damping, stiffness) over
 its literature range for the default law and for the paper's bands, checks the force
-step per sample of core/force.py against simulated one-sample pulses, and writes the
+step per sample of core/laws/force.py against simulated one-sample pulses, and writes the
 markdown report (with the command, the machine load and the times) and the figures
 (docs/figures/teleop_master.png: Fig. 15 style, the default; teleop_master_before.png:
-the same for the master as it was before).  Metrics: core.metrics.teleop_metrics.
+the same for the master as it was before).  Metrics: core.experiments.metrics.teleop_metrics.
 About 140 runs of 20 s, 1-2 minutes on two cores.  Deterministic (seeded noise).
 """
 
@@ -30,15 +30,15 @@ sys.path.insert(0, REPO)
 
 from pneumatic_pwm_ctrl.analysis.forceloop import force_quantum  # noqa: E402
 from pneumatic_pwm_ctrl.analysis.plots import active_modes, teleop_run_figure  # noqa: E402
-from pneumatic_pwm_ctrl.core.experiment import run  # noqa: E402
-from pneumatic_pwm_ctrl.core.force import (force_steps, ForceController,  # noqa: E402
-                                           pulse_open_time, surface_step_gain)
-from pneumatic_pwm_ctrl.core.metrics import highpass  # noqa: E402
-from pneumatic_pwm_ctrl.core.model import ActuatorModel  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.metrics import highpass  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario  # noqa: E402
+from pneumatic_pwm_ctrl.core.laws.force import (force_steps, ForceController,  # noqa: E402
+                                                pulse_open_time, surface_step_gain)
+from pneumatic_pwm_ctrl.core.laws.model import ActuatorModel  # noqa: E402
+from pneumatic_pwm_ctrl.core.loop.experiment import run  # noqa: E402
 from pneumatic_pwm_ctrl.core.params import (ForceParams, OperatorParams,  # noqa: E402
                                             RigParams, SamplingParams)
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario  # noqa: E402
-from pneumatic_pwm_ctrl.core.teleop import OperatorIntent  # noqa: E402
+from pneumatic_pwm_ctrl.core.teleop.operator import OperatorIntent  # noqa: E402
 
 OLD_HAND = {'operator': {'stiffness': 300.0, 'damping': 10.0},
             'master_plant': {'coupled_mass': 0.0}}
@@ -366,7 +366,8 @@ def report(res, args, run_wall, load0, load1, n_jobs, fig_new, fig_old):
            f'average {load0:.1f} at the start, {load1:.1f} at the end). Seeds '
            f'{args.seeds} (tables: means), sweep seeds {args.sweep_seeds}. Do not edit by '
            'hand: rerun the command.', '',
-           'Metrics (core.metrics.teleop_metrics, true positions): **master vibration** = '
+           'Metrics (core.experiments.metrics.teleop_metrics, true positions): '
+           '**master vibration** = '
            'RMS of the true master position above 5 Hz (4th-order Butterworth high-pass '
            'run forward and backward, so |H|^2: 0.5 at 5 Hz, 0.996 at 10 Hz, 6.5e-4 at '
            "2 Hz; the operator's intended motion is 0.75 Hz with a 0.5 Hz push), over the "
@@ -376,7 +377,7 @@ def report(res, args, run_wall, load0, load1, n_jobs, fig_new, fig_old):
            'force on the slave: 0 when the hand feels the wall exactly); **free force** = '
            'RMS of the hand force in free motion (0 for a transparent master); **master '
            "lag** = RMS in free motion of x_i - y_m, the operator's intended position "
-           "(core.teleop.OperatorIntent) minus the master's (0 for a transparent master; "
+           "(core.teleop.operator.OperatorIntent) minus the master's (0 for a transparent master; "
            'computed here, not by teleop_metrics, which has no intent); switches of the four '
            'valves of each actuator.', '',
            "## The operator's hand", '',
@@ -410,10 +411,10 @@ def report(res, args, run_wall, load0, load1, n_jobs, fig_new, fig_old):
     out += [f'| M{m} | {a:.2f} | {b:.2f} | {c:.2f} |' for m, a, b, c in step_rows]
     out += ['', f's_f of (B1) as implemented (10 Hz Butterworth, two backward differences, '
             f'w_f = {fp.omega:g} rad/s, xi = {fp.xi:g}) peaks at g = {g:.2f} times a force '
-            "step (core.force.surface_step_gain). The paper's bands (eps 0.5 N, beta 1.7 "
+            "step (core.laws.force.surface_step_gain). The paper's bands (eps 0.5 N, beta 1.7 "
             'N) are smaller than g times any one-sample step, so from just outside the M1 '
             "band the relay's weakest action jumps across it: it cannot come to rest, "
-            'and dithers. The rule of core/force.py (force.band_rule force_step, the '
+            'and dithers. The rule of core/laws/force.py (force.band_rule force_step, the '
             'default): eps = max(0.5 N, g dtau_inner / 2), beta = max(1.7 N, g dtau_full '
             '- eps), from the model at the measured pressures every sample (dtau_inner: '
             'M6/M7 with 3 modes, the half modes of the profile with 7). At 2 / 2 bar: '

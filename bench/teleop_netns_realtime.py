@@ -27,7 +27,7 @@ sys.path.insert(0, REPO)
 
 import numpy as np  # noqa: E402
 from pneumatic_pwm_ctrl.analysis import summary  # noqa: E402
-from pneumatic_pwm_ctrl.core.metrics import TELEOP_KEYS  # noqa: E402
+from pneumatic_pwm_ctrl.core.experiments.metrics import TELEOP_KEYS  # noqa: E402
 from pneumatic_pwm_ctrl.launcher.harness import GraphRun, NetnsPair, pick_domain_id  # noqa: E402
 
 #: The pair's summary metrics (the ones the scripts print), compared one by one.

@@ -21,8 +21,8 @@ went from mid-stroke to the +50 mm end stop.
 import argparse
 
 from pneumatic_pwm_ctrl.core.params import PlantParams, SafetyParams
-from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
-from pneumatic_pwm_ctrl.core.safety import CLOSED_VALVES
+from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
+from pneumatic_pwm_ctrl.core.safety.guard import CLOSED_VALVES
 
 HOLDS_MS = (2, 5, 10, 20, 30, 50, 100)
 DRIVES = {'extend (1,0,0,1)': (1, 0, 0, 1), 'retract (0,1,1,0)': (0, 1, 1, 0)}

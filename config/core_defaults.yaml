@@ -188,9 +188,9 @@
       filter_cutoff: 10.0
       # controlled force: 'load_cell' (-F_load, the hand interaction force, e_f = -tau_h - tau_e) or 'pressures' (actuator force); (fixed while running). Source: Sec. V-C; MODEL.md s.8-9
       force_source: 'load_cell'
-      # 'force_step': the M1 and half-mode bands sized every sample from the model so that one sample of the smallest action lands inside them (epsilon and beta the floors; core/force.py); 'fixed': epsilon and beta as given (the paper's law);. Source: App. A, (B3) tau' = M b_i: one 0.9 ms pulse moves tau by 1.7-4 N, more than the paper's 0.5 / 1.7 N bands, which then limit-cycle (docs/teleop_master.md)
+      # 'force_step': the M1 and half-mode bands sized every sample from the model so that one sample of the smallest action lands inside them (epsilon and beta the floors; core/laws/force.py); 'fixed': epsilon and beta as given (the paper's law);. Source: App. A, (B3) tau' = M b_i: one 0.9 ms pulse moves tau by 1.7-4 N, more than the paper's 0.5 / 1.7 N bands, which then limit-cycle (docs/teleop_master.md)
       band_rule: 'force_step'
-      # band_rule force_step: scale of the sized bands (1: one sample of the smallest action just lands inside; below 1 the relay dithers, above 1 it holds longer); [0, 10]. Source: the rule itself (core/force.py); trade-off measured in docs/teleop_master.md
+      # band_rule force_step: scale of the sized bands (1: one sample of the smallest action just lands inside; below 1 the relay dithers, above 1 it holds longer); [0, 10]. Source: the rule itself (core/laws/force.py); trade-off measured in docs/teleop_master.md
       band_margin: 1.0
     pwm:
       # slots per PWM period (10 ms / 2 ms); slots [1, 1000] (fixed while running). Source: Sec. V-A
@@ -275,7 +275,7 @@
     teleop:
       # Butterworth cutoff before differentiating the master position into the slave's y_d', y_d''; Hz [0.5, 240] (fixed while running). Source: ASSUMPTION: 2x the operator band (< 10 Hz)
       derivative_cutoff: 20.0
-      # one-way delay of each direction of the master-slave link, in whole samples (core/channel.py); s [0, 2] (fixed while running). Source: Sec. V-C: the paper's pair shares one site (no delay)
+      # one-way delay of each direction of the master-slave link, in whole samples (core/teleop/channel.py); s [0, 2] (fixed while running). Source: Sec. V-C: the paper's pair shares one site (no delay)
       delay: 0.0
       # extra delay per message, uniform in [0, jitter], whole samples; the order is kept; s [0, 1] (fixed while running). Source: ASSUMPTION: none
       jitter: 0.0
@@ -283,7 +283,7 @@
       drop: 0.0
       # seed of the jitter and loss draws; [0, 2.14748e+09] (fixed while running). Source: ASSUMPTION
       channel_seed: 0
-      # delay-robust coupling: 'none' (the paper's) or 'tdpa' (time-domain passivity observer and controller on both ports, core/passivity.py); (fixed while running). Source: Ryu, Artigas & Preusche 2010; Artigas et al. 2011
+      # delay-robust coupling: 'none' (the paper's) or 'tdpa' (time-domain passivity observer and controller on both ports, core/teleop/passivity.py); (fixed while running). Source: Ryu, Artigas & Preusche 2010; Artigas et al. 2011
       passivity: 'none'
       # tdpa: time constant of the slave reference's return to the master position after the PC slowed it (the drift), within the energy budget; 0 = no return, below one sample = one sample; s [0, 100] (fixed while running). Source: ASSUMPTION: a few operator periods shorter than the free-motion cycle (1.3 s)
       drift_time_constant: 0.5

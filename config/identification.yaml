@@ -2,7 +2,7 @@
 # estimate the rig's parameters from it:
 #   pneumatic_experiment --scenario config/identification.yaml --controller EXCITE --bag runs/id1
 #   pneumatic_identify runs/id1 --out rig.yaml
-# The excitation (pneumatic_pwm_ctrl/core/excitation.py) ignores the reference; the one
+# The excitation (pneumatic_pwm_ctrl/core/laws/excitation.py) ignores the reference; the one
 # below only satisfies the scenario format (the runner scores RMS against it).
 /**:
   ros__parameters:

@@ -62,7 +62,7 @@ IMPORTS = {
                       'pip gpiod>=2'),
     'distributed': Dep('python3-distributed', 'distributed', optional=True,
                        note='--dask of pneumatic_identify / pneumatic_reproduce only '
-                            '(core/executors.py); pip: the dask extra, dask[distributed]'),
+                            '(core/loop/executors.py); pip: the dask extra, dask[distributed]'),
     'rich': Dep('python3-rich', 'rich', optional=True,
                 note='the progress line on a terminal (progress.py); a plain line without'),
     'pytest': Dep('python3-pytest', 'pytest'),

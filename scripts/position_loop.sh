@@ -2,7 +2,7 @@
 # The single position loop as a ROS 2 graph, in /actuator:
 #   plant_sim -> reference_generator -> position_controller -> pwm_scheduler -> plant_sim
 # plus bag_recorder. Records a bag, stops every process after the run (or on Ctrl-C /
-# SIGTERM) and prints the run's metrics. The wiring is core/loop.py's position_loop;
+# SIGTERM) and prints the run's metrics. The wiring is core/loop/wiring.py's position_loop;
 # this runs `pneumatic_graph loop` (pneumatic_pwm_ctrl/launcher).
 #
 # usage: scripts/position_loop.sh [--scenario NAME|FILE]

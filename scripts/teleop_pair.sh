@@ -4,7 +4,7 @@
 #   /slave:  plant_sim (soft wall), position_controller, pwm_scheduler
 #   /teleop_coordinator, /bag_recorder
 # Records a bag, stops every process after the run (or on Ctrl-C / SIGTERM), prints
-# the run's metrics. The wiring is core/loop.py's teleop_pair; this runs
+# the run's metrics. The wiring is core/loop/wiring.py's teleop_pair; this runs
 # `pneumatic_graph pair` (pneumatic_pwm_ctrl/launcher).
 #
 # usage: scripts/teleop_pair.sh [--modes 3|7] [--clock lockstep|realtime] [--duration S]

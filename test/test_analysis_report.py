@@ -3,7 +3,7 @@ Tests of pneumatic_bag_report: agreement with the offline runner, bad and cut ba
 
 One meaning per metric name (issue 13): the runner's JSON, the bag report and the
 graph scripts' run summary (analysis.summary) compute the position metrics from the
-MEASURED position with the same code (core.metrics), so on the bag of an offline run
+MEASURED position with the same code (core.experiments.metrics), so on the bag of an offline run
 they agree on every key they share, to the rounding of the nanosecond stamps.  The
 runner's ``true_*`` keys (simulator's true position) have no bag counterpart.
 
@@ -24,8 +24,8 @@ import shutil
 import numpy as np
 from pneumatic_pwm_ctrl.analysis import report, summary
 from pneumatic_pwm_ctrl.cli import experiment
-from pneumatic_pwm_ctrl.core.metrics import (amplitude_from_reference, POSITION_KEYS, RUN_KEYS,
-                                             TELEOP_KEYS)
+from pneumatic_pwm_ctrl.core.experiments.metrics import (amplitude_from_reference, POSITION_KEYS,
+                                                         RUN_KEYS, TELEOP_KEYS)
 import pytest
 
 SIGMA_Y_MM = 0.02

@@ -1,5 +1,5 @@
 """
-core.arming without ROS: the plausibility rule and the state machine.
+core.safety.arming without ROS: the plausibility rule and the state machine.
 
 Property: whatever the sequence of events (arm requests with any sample, waits,
 observed samples, disarms, emergency stops, clears), a valve command passes the
@@ -9,12 +9,12 @@ model of the rules written from the docstring.
 """
 
 from hypothesis import given, settings, strategies as st
-from pneumatic_pwm_ctrl.core.arming import (arm_check, ARMED, Arming, ESTOPPED, INACTIVE,
-                                            supply_threshold, WAITING)
-from pneumatic_pwm_ctrl.core.measurement import Measurement
 from pneumatic_pwm_ctrl.core.params import ArmingParams, RigParams
-from pneumatic_pwm_ctrl.core.plant import initial_pressures
-from pneumatic_pwm_ctrl.core.safety import CLOSED_VALVES
+from pneumatic_pwm_ctrl.core.plant.cylinder import initial_pressures
+from pneumatic_pwm_ctrl.core.plant.measurement import Measurement
+from pneumatic_pwm_ctrl.core.safety.arming import (arm_check, ARMED, Arming, ESTOPPED, INACTIVE,
+                                                   supply_threshold, WAITING)
+from pneumatic_pwm_ctrl.core.safety.guard import CLOSED_VALVES
 import pytest
 
 RIG = RigParams()

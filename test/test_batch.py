@@ -1,11 +1,10 @@
-"""The batch path (core/batch.py) against PneumaticPlant on the same valve commands."""
+"""The batch path (core/loop/batch.py) against PneumaticPlant on the same valve commands."""
 
 import numpy as np
-from pneumatic_pwm_ctrl.core.batch import (parameter_arrays, simulate_full,
-                                           simulate_pressures)
-from pneumatic_pwm_ctrl.core.modes import MODE_VALVES
+from pneumatic_pwm_ctrl.core.loop.batch import parameter_arrays, simulate_full, simulate_pressures
 from pneumatic_pwm_ctrl.core.params import PlantParams, RigParams
-from pneumatic_pwm_ctrl.core.plant import initial_pressures, PneumaticPlant
+from pneumatic_pwm_ctrl.core.plant.cylinder import initial_pressures, PneumaticPlant
+from pneumatic_pwm_ctrl.core.pwm.modes import MODE_VALVES
 
 DT = 0.002
 

@@ -3,15 +3,15 @@
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
-from pneumatic_pwm_ctrl.core.experiment import run
-from pneumatic_pwm_ctrl.core.mapping import duty_map, VENTING
-from pneumatic_pwm_ctrl.core.model import Actuation, ActuatorModel, mode_jerks
-from pneumatic_pwm_ctrl.core.modes import MODE_VALVES
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.laws.mapping import duty_map, VENTING
+from pneumatic_pwm_ctrl.core.laws.model import Actuation, ActuatorModel, mode_jerks
+from pneumatic_pwm_ctrl.core.laws.stiffness import StiffnessMapping
+from pneumatic_pwm_ctrl.core.loop.experiment import run
 from pneumatic_pwm_ctrl.core.params import PlantParams, StiffnessParams
-from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
-from pneumatic_pwm_ctrl.core.pwm import PwmScheduler
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
-from pneumatic_pwm_ctrl.core.stiffness import StiffnessMapping
+from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
+from pneumatic_pwm_ctrl.core.pwm.modes import MODE_VALVES
+from pneumatic_pwm_ctrl.core.pwm.scheduler import PwmScheduler
 import pytest
 
 SLOT = 0.002
@@ -116,7 +116,7 @@ def test_stiffness_loop_holds_the_pressure_sum_on_the_e5_sine(setpoint):
 
 def test_pressure_sum_set_point_changes_live_and_refuses_bad_values():
     """MBC9's set point moves while running; NaN, out of range or a non-9-mode law fail."""
-    from pneumatic_pwm_ctrl.core.controllers import make_position_controller
+    from pneumatic_pwm_ctrl.core.laws.controllers import make_position_controller
     law = make_position_controller('MBC9')
     law.set_pressure_sum(4.5e5)
     assert law.stiffness.pressure_sum == 4.5e5

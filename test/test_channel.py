@@ -1,5 +1,5 @@
 """
-core/channel.py and core/link.py: the properties of the master-slave link.
+core/teleop/channel.py and core/teleop/link.py: the properties of the master-slave link.
 
 The delay is exact, the order is kept, the loss fraction is right, every run is
 reproducible per seed; without delay the link is the single-site coupling.
@@ -7,10 +7,10 @@ reproducible per seed; without delay the link is the single-site coupling.
 
 from hypothesis import given, settings, strategies as st
 import numpy as np
-from pneumatic_pwm_ctrl.core.channel import Channel, channels, samples
-from pneumatic_pwm_ctrl.core.link import TeleopLink
 from pneumatic_pwm_ctrl.core.params import SamplingParams, TeleopParams
-from pneumatic_pwm_ctrl.core.teleop import Coordinator
+from pneumatic_pwm_ctrl.core.teleop.channel import Channel, channels, samples
+from pneumatic_pwm_ctrl.core.teleop.link import TeleopLink
+from pneumatic_pwm_ctrl.core.teleop.operator import Coordinator
 import pytest
 
 

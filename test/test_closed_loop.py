@@ -7,10 +7,10 @@ import sys
 
 import numpy as np
 from pneumatic_pwm_ctrl.analysis.sctune import REST_LIMITS
-from pneumatic_pwm_ctrl.core.experiment import run
-from pneumatic_pwm_ctrl.core.laws import PAPER_POSITION_LAWS
-from pneumatic_pwm_ctrl.core.metrics import rest_metrics
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.metrics import rest_metrics
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.laws.registry import PAPER_POSITION_LAWS
+from pneumatic_pwm_ctrl.core.loop.experiment import run
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -48,7 +48,7 @@ def test_e1_every_step_reaches_the_level_and_rests_bounded(e1_runs, controller):
     Every 4 cm step reaches the new level, and the error at rest stays bounded.
 
     Reached: |e| comes inside 10 % of the step (the Tables VII-VIII band).  At rest (the
-    last 1 s of each 2 s step, core.metrics.rest_metrics) the error RMS and p-p stay
+    last 1 s of each 2 s step, core.experiments.metrics.rest_metrics) the error RMS and p-p stay
     within the limits above (a limit cycle at rest is allowed: the paper's SC3 has one
     at 148 Hz), and it does not drift away from the level.
     """
@@ -112,8 +112,9 @@ def test_teleoperation_slave_follows_master():
 
 def test_pure_python_path_matches_numba():
     """PNEUMATIC_NO_JIT=1 (no numba) reproduces the compiled plant's run."""
-    code = ('import json,sys;from pneumatic_pwm_ctrl.core.scenarios import load_scenario;'
-            'from pneumatic_pwm_ctrl.core.experiment import run;'
+    code = ('import json,sys;'
+            'from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario;'
+            'from pneumatic_pwm_ctrl.core.loop.experiment import run;'
             's=load_scenario("E1");s.duration=0.3;r=run(s,"MBC7",0);'
             'print(json.dumps(r.actuators["actuator"].data["y_true"].tolist()))')
     outs = []

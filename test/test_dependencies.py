@@ -6,7 +6,7 @@ bench/, tools/) is parsed (ast: imports at module level, in functions, in
 try/except) and each third-party top-level import is looked up in
 pneumatic_pwm_ctrl/deps.py: the package's imports need an exec_depend, test/'s a
 test_depend or an exec_depend.  The message packages named in the graph table
-(core/graph.py, loaded by name at run time) count as package imports.  The other
+(core/loop/graph.py, loaded by name at run time) count as package imports.  The other
 way round, package.xml declares no key that no code needs, and pip's
 install_requires / requirements-dev.txt hold the PyPI names.
 """
@@ -17,7 +17,8 @@ import sys
 import xml.etree.ElementTree as ET
 
 from pneumatic_pwm_ctrl import deps
-from pneumatic_pwm_ctrl.core import graph as spec
+from pneumatic_pwm_ctrl.core import topics
+from pneumatic_pwm_ctrl.core.loop import graph as spec
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -56,7 +57,7 @@ def third_party(scope):
 def spec_message_packages():
     """Return the message packages of every type in the graph table."""
     types = [t.type for node in spec.NODES.values() for t in node['topics']]
-    types += list(spec.ACTUATOR_TOPICS.values())
+    types += list(topics.ACTUATOR_TOPICS.values())
     return {t.split('/')[0] for t in types if t.count('/') == 2}
 
 
@@ -126,7 +127,7 @@ def test_package_imports_are_exec_depends():
     for name, files in third_party('exec').items():
         needed.setdefault(key_of(name), files[0])
     for pkg in spec_message_packages():
-        needed.setdefault(key_of(pkg), 'core/graph.py (message type)')
+        needed.setdefault(key_of(pkg), 'core/loop/graph.py (message type)')
     missing = sorted(f'{k} (imported in {f})' for k, f in needed.items() if k not in run)
     assert not missing, f'package.xml lacks <exec_depend>: {missing}'
 

@@ -1,9 +1,9 @@
-"""The actuator's URDF (core/description.py) against the rig it is made from."""
+"""The actuator's URDF (core/plant/description.py) against the rig it is made from."""
 
 from hypothesis import given, settings, strategies as st
 from pneumatic_pwm_ctrl.bag.messages import JOINT_NAME
-from pneumatic_pwm_ctrl.core import description
 from pneumatic_pwm_ctrl.core.params import RigParams
+from pneumatic_pwm_ctrl.core.plant import description
 import pytest
 from urdf_parser_py.urdf import URDF
 

@@ -84,8 +84,14 @@ def test_every_model_citation_names_a_section():
 
 
 def _law_objects():
-    from pneumatic_pwm_ctrl.core import force, mapping, model, modes, plant, position
-    from pneumatic_pwm_ctrl.core import pwm, teleop
+    from pneumatic_pwm_ctrl.core.laws import force
+    from pneumatic_pwm_ctrl.core.laws import mapping
+    from pneumatic_pwm_ctrl.core.laws import model
+    from pneumatic_pwm_ctrl.core.laws import position
+    from pneumatic_pwm_ctrl.core.plant import cylinder as plant
+    from pneumatic_pwm_ctrl.core.pwm import modes
+    from pneumatic_pwm_ctrl.core.pwm import scheduler as pwm
+    from pneumatic_pwm_ctrl.core.teleop import operator as teleop
     return {1: modes.mode_of, 2: plant.PneumaticPlant, 3: model.ActuatorModel,
             4: mapping.duty_map, 5: pwm.PwmScheduler, 6: position.MBCController,
             7: position.SwitchedController, 8: force.ForceController,
@@ -102,7 +108,7 @@ def test_the_module_of_each_paper_section_cites_it(section):
 
 def test_experiments_md_has_every_scenario_and_comparison():
     from pneumatic_pwm_ctrl.analysis import comparisons, plan
-    from pneumatic_pwm_ctrl.core.scenarios import SCENARIOS
+    from pneumatic_pwm_ctrl.core.experiments.scenarios import SCENARIOS
     text = EXPERIMENTS_MD.read_text()
     missing = [f'section "## {name}:"' for name in SCENARIOS
                if not re.search(rf'^## {re.escape(name)}:', text, re.M)]

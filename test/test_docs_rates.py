@@ -13,7 +13,7 @@ equal it, and each document must state the quantities it is expected to state
 from pathlib import Path
 import re
 
-from pneumatic_pwm_ctrl.core import graph as spec
+from pneumatic_pwm_ctrl.core.loop import graph as spec
 from pneumatic_pwm_ctrl.core.params import SamplingParams
 from pneumatic_pwm_ctrl.nodes import bag_recorder, common
 import pytest

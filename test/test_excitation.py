@@ -2,11 +2,11 @@
 
 import numpy as np
 from pneumatic_pwm_ctrl.cli.experiment import main as experiment_main
-from pneumatic_pwm_ctrl.core.controllers import make_position_controller
-from pneumatic_pwm_ctrl.core.experiment import run
-from pneumatic_pwm_ctrl.core.modes import mode_of
-from pneumatic_pwm_ctrl.core.position import pwm_slots_for
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.laws.controllers import make_position_controller
+from pneumatic_pwm_ctrl.core.laws.position import pwm_slots_for
+from pneumatic_pwm_ctrl.core.loop.experiment import run
+from pneumatic_pwm_ctrl.core.pwm.modes import mode_of
 import pytest
 
 SCENARIO = 'config/identification.yaml'
@@ -66,19 +66,19 @@ def test_the_command_line_records_an_identification_bag(tmp_path, capsys):
 
 
 def test_the_graph_table_lists_every_position_law():
-    """The node's law choices (core.graph's position_controller ``law``) are the registry's."""
-    from pneumatic_pwm_ctrl.core.graph import NODES
-    from pneumatic_pwm_ctrl.core.laws import POSITION_LAWS
+    """The node's law choices (core.loop.graph: position_controller ``law``) are the registry's."""
+    from pneumatic_pwm_ctrl.core.laws.registry import POSITION_LAWS
+    from pneumatic_pwm_ctrl.core.loop.graph import NODES
     param = next(p for p in NODES['position_controller']['params'] if p.name == 'law')
     assert tuple(param.choices) == POSITION_LAWS and 'EXCITE' in POSITION_LAWS
 
 
 def test_every_registered_law_builds_and_says_whether_it_runs_pwm():
-    """core/laws.py: each name builds its law; the MBC family alone commands PWM duty."""
-    from pneumatic_pwm_ctrl.core.assembly import ControllerBlock
-    from pneumatic_pwm_ctrl.core.laws import LAWS
-    from pneumatic_pwm_ctrl.core.position import uses_pwm
-    from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+    """core/laws/registry.py: each name builds its law; the MBC family alone commands PWM duty."""
+    from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+    from pneumatic_pwm_ctrl.core.laws.position import uses_pwm
+    from pneumatic_pwm_ctrl.core.laws.registry import LAWS
+    from pneumatic_pwm_ctrl.core.loop.assembly import ControllerBlock
     groups = load_scenario('E1').groups()
     for name, entry in LAWS.items():
         block = ControllerBlock(groups, name, True)

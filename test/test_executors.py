@@ -2,7 +2,7 @@
 
 from pneumatic_pwm_ctrl.analysis.jobs import make_job
 from pneumatic_pwm_ctrl.analysis.results import run_jobs
-from pneumatic_pwm_ctrl.core.executors import make_executor, ProcessExecutor, SerialExecutor
+from pneumatic_pwm_ctrl.core.loop.executors import make_executor, ProcessExecutor, SerialExecutor
 import pytest
 
 

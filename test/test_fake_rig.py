@@ -10,7 +10,7 @@ through active_low.
 
 from pneumatic_pwm_ctrl.core.params import (ArmingParams, GROUPS, PlantParams, RigParams,
                                             SamplingParams, SensorParams)
-from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
+from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
 from pneumatic_pwm_ctrl.hardware.fake_rig import adc_rounded_plant, FakeRig
 from pneumatic_pwm_ctrl.hardware.sensors import open_reader, SensorFrontEnd
 import pytest

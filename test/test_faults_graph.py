@@ -41,7 +41,7 @@ from harness import GraphRun
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 from pneumatic_pwm_ctrl.bag import reader
-from pneumatic_pwm_ctrl.core.validation import check_duty, check_valves
+from pneumatic_pwm_ctrl.core.safety.validation import check_duty, check_valves
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]

@@ -2,7 +2,7 @@
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pneumatic_pwm_ctrl.core.flow import mass_flow, RHO0, T0
+from pneumatic_pwm_ctrl.core.plant.flow import mass_flow, RHO0, T0
 import pytest
 
 C, BCR, RLAM, T = 5e-9, 0.35, 0.999, 296.0

@@ -4,14 +4,14 @@ from hypothesis import given, settings, strategies as st
 import numpy as np
 from pneumatic_pwm_ctrl.analysis.forceloop import force_quantum
 from pneumatic_pwm_ctrl.analysis.plots import active_modes
-from pneumatic_pwm_ctrl.core.experiment import run
-from pneumatic_pwm_ctrl.core.force import (force_steps, ForceController, pulse_open_time,
-                                           surface_step_gain)
-from pneumatic_pwm_ctrl.core.mapping import PRESSURISING, VENTING
-from pneumatic_pwm_ctrl.core.model import ActuatorModel
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.laws.force import (force_steps, ForceController, pulse_open_time,
+                                                surface_step_gain)
+from pneumatic_pwm_ctrl.core.laws.mapping import PRESSURISING, VENTING
+from pneumatic_pwm_ctrl.core.laws.model import ActuatorModel
+from pneumatic_pwm_ctrl.core.loop.experiment import run
 from pneumatic_pwm_ctrl.core.params import ForceParams
-from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
 import pytest
 
 IDEAL = {'position_noise': 0.0, 'pressure_noise': 0.0, 'force_noise': 0.0,

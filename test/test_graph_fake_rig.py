@@ -2,7 +2,7 @@
 The rig stack closed through a fake IIO tree: ``position_loop.sh --rig --fake-rig``.
 
 One process hosts rig_clock, sensor_driver, valve_driver, reference, law and
-scheduler (core.loop.rig_position_loop); the package's plant writes the ADC codes of
+scheduler (core.loop.wiring.rig_position_loop); the package's plant writes the ADC codes of
 its measurement into a fake sysfs tree (16-bit ADS8688-like) and reads the valve
 lines the valve driver sets; sensor_driver samples the tree on rig_clock's one
 sample clock and publishes.  In lockstep:
@@ -30,10 +30,10 @@ from pathlib import Path
 from harness import GraphRun
 import numpy as np
 from pneumatic_pwm_ctrl.bag import reader
-from pneumatic_pwm_ctrl.core.experiment import run_position
-from pneumatic_pwm_ctrl.core.metrics import position_metrics
+from pneumatic_pwm_ctrl.core.experiments.metrics import position_metrics
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run_position
 from pneumatic_pwm_ctrl.core.params import RigParams, SensorParams
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
 from pneumatic_pwm_ctrl.hardware.fake_iio import ADC16
 from pneumatic_pwm_ctrl.hardware.fake_rig import adc_rounded_plant
 

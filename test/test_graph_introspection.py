@@ -16,7 +16,7 @@ import sys
 import time
 
 from harness import GraphRun
-from pneumatic_pwm_ctrl.core import graph as spec
+from pneumatic_pwm_ctrl.core.loop import graph as spec
 import rclpy
 
 REPO = Path(__file__).resolve().parents[1]

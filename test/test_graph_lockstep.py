@@ -3,7 +3,7 @@ The single position loop as separate processes over DDS, lockstep, vs the offlin
 
 scripts/position_loop.sh starts plant_sim, reference_generator, position_controller,
 pwm_scheduler and bag_recorder (own ROS_DOMAIN_ID, localhost discovery); the bag it
-records must equal core.experiment.run_position of the same scenario and seed sample
+records must equal core.loop.experiment.run_position of the same scenario and seed sample
 for sample: positions, duty cycles and valve states to 1e-9 relative, whatever the
 composition (the whole loop in one process here, one process per node, loop and
 recorder in one process; the pair test
@@ -16,8 +16,8 @@ from pathlib import Path
 from harness import GraphRun
 import numpy as np
 from pneumatic_pwm_ctrl.bag import reader
-from pneumatic_pwm_ctrl.core.experiment import run_position
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run_position
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]

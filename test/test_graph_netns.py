@@ -11,7 +11,7 @@ DDS's shared memory would bypass the network).  Checked, for a 10 s lockstep E7
 pair (7 modes, seed 0):
 
 * the bag (recorded on the master side, both namespaces) equals
-  core.experiment.run of the same scenario and seed value for value: positions,
+  core.loop.experiment.run of the same scenario and seed value for value: positions,
   load cells, duty cycles, valve states of both sides and the hand force;
 * the traffic crossed the veth: both ends' byte counters grew by more than the
   samples that must cross (slave/reference and slave/load_cell each sample);
@@ -28,8 +28,8 @@ from pathlib import Path
 from harness import GraphRun, NetnsPair, pick_domain_id
 import numpy as np
 from pneumatic_pwm_ctrl.bag import reader
-from pneumatic_pwm_ctrl.core.experiment import run
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]

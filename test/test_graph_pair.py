@@ -5,7 +5,7 @@ scripts/teleop_pair.sh runs both plants, the force and position controllers, two
 schedulers, the coordinator, the simulated operator and the recorder (7 modes in the
 default composition, 3 modes all in one process, the recorder included).  Checked:
 
-* the bag equals core.experiment.run_teleop (seed 0: master seed 0, slave seed 1)
+* the bag equals core.loop.experiment.run_teleop (seed 0: master seed 0, slave seed 1)
   sample for sample (positions, duty cycles, valve states, hand force);
 * the slave tracks the master: RMS(y_s - y_m) < 2 mm (measured 0.9 / 0.6 mm for 3 / 7
   modes);
@@ -25,9 +25,9 @@ from pathlib import Path
 from harness import GraphRun
 import numpy as np
 from pneumatic_pwm_ctrl.bag import reader
-from pneumatic_pwm_ctrl.core.experiment import run_teleop
-from pneumatic_pwm_ctrl.core.metrics import rms, total_switches
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.metrics import rms, total_switches
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run_teleop
 import pytest
 from scipy.signal import butter, filtfilt
 

@@ -28,8 +28,8 @@ import time
 from harness import GraphRun
 import numpy as np
 from pneumatic_pwm_ctrl.bag import reader
-from pneumatic_pwm_ctrl.core.experiment import run_position
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run_position
 import pytest
 from ruamel.yaml import YAML
 

@@ -17,16 +17,16 @@ import os
 import random
 
 from hypothesis import given, settings, strategies as st
-from pneumatic_pwm_ctrl.core.params import ParameterError, PlantParams, RigParams, \
-    SENSOR_NAMES, SensorParams
-from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
+from pneumatic_pwm_ctrl.core.params import (ParameterError, PlantParams, RigParams, SENSOR_NAMES,
+                                            SensorParams)
+from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
 from pneumatic_pwm_ctrl.hardware import calibration
 from pneumatic_pwm_ctrl.hardware.calibration import CalibrationError, two_point
 from pneumatic_pwm_ctrl.hardware.fake_iio import ADC12, ADC16, FakeIIODevice
-from pneumatic_pwm_ctrl.hardware.iio import find_device, IIOError, IIOReader, \
-    parse_scan_type, scan_layout
-from pneumatic_pwm_ctrl.hardware.plausibility import min_stuck_window, \
-    same_code_probability, STUCK_FALSE_ALARM, StuckDetector
+from pneumatic_pwm_ctrl.hardware.iio import (find_device, IIOError, IIOReader, parse_scan_type,
+                                             scan_layout)
+from pneumatic_pwm_ctrl.hardware.plausibility import (min_stuck_window, same_code_probability,
+                                                      STUCK_FALSE_ALARM, StuckDetector)
 from pneumatic_pwm_ctrl.hardware.sensors import open_reader, SensorFrontEnd
 import pytest
 
@@ -242,7 +242,7 @@ def test_two_point_refuses_degenerate_input(args, match):
 
 
 def test_calibrate_cli_fit_gives_loadable_parameters(capsys, tmp_path):
-    from pneumatic_pwm_ctrl.core.scenarios import read_param_yaml, split_groups
+    from pneumatic_pwm_ctrl.core.experiments.scenarios import read_param_yaml, split_groups
     assert calibration.main(['fit', '--sensor', 'pressure_n', '1.0', '1.1e5',
                              '4.0', '4.1e5']) == 0
     path = tmp_path / 'cal.yaml'

@@ -4,7 +4,8 @@ from pneumatic_pwm_ctrl.bag.from_run import write_run_bag
 from pneumatic_pwm_ctrl.bag.writer import BagWriter
 from pneumatic_pwm_ctrl.cli.experiment import main as experiment_main
 from pneumatic_pwm_ctrl.cli.identify import main as identify_main
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario, read_param_yaml, split_groups
+from pneumatic_pwm_ctrl.core.experiments.scenarios import (load_scenario, read_param_yaml,
+                                                           split_groups)
 from pneumatic_pwm_ctrl.ident.rigs import evaluate_rig, run_rig, strip_parameters
 import pytest
 

@@ -88,7 +88,7 @@ def _run_help(argv, env=None, cwd=None):
 
 def _check_node_help(name, text, share):
     """Check that a node's --help lists each of its parameters and the installed docs."""
-    from pneumatic_pwm_ctrl.core import graph as spec
+    from pneumatic_pwm_ctrl.core.loop import graph as spec
     if name not in spec.NODES:
         return
     missing = [p for p in spec.node_param_names(name) if f'  {p} = ' not in text]

@@ -1,13 +1,13 @@
 """
 The pair split by side (pneumatic_graph --side): derived from the Loop, nothing lost.
 
-Each side's parts come from core.loop.Loop.parts_on (its namespace; the shared
+Each side's parts come from core.loop.wiring.Loop.parts_on (its namespace; the shared
 coordinator with the clock owner's side); the sides partition the loop for every
 composition; only the clock owner's side runs the recorder; --peer sets DDS for a
 run across hosts without overriding what the environment already says.
 """
 
-from pneumatic_pwm_ctrl.core.loop import position_loop, teleop_pair
+from pneumatic_pwm_ctrl.core.loop.wiring import position_loop, teleop_pair
 from pneumatic_pwm_ctrl.launcher import cli, plan
 import pytest
 

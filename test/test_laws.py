@@ -1,13 +1,13 @@
 """Control laws: MBC algebra (eqs. 11-18), SC and force regions, filters."""
 
 import numpy as np
-from pneumatic_pwm_ctrl.core.force import ForceController
-from pneumatic_pwm_ctrl.core.mapping import PRESSURISING, VENTING
-from pneumatic_pwm_ctrl.core.model import ActuatorModel, mode_jerks
+from pneumatic_pwm_ctrl.core.laws.force import ForceController
+from pneumatic_pwm_ctrl.core.laws.mapping import PRESSURISING, VENTING
+from pneumatic_pwm_ctrl.core.laws.model import ActuatorModel, mode_jerks
+from pneumatic_pwm_ctrl.core.laws.position import MBCController, region_mode, SwitchedController
+from pneumatic_pwm_ctrl.core.laws.signals import Butterworth2
 from pneumatic_pwm_ctrl.core.params import ForceParams, MBCParams, SCParams
-from pneumatic_pwm_ctrl.core.plant import Measurement
-from pneumatic_pwm_ctrl.core.position import MBCController, region_mode, SwitchedController
-from pneumatic_pwm_ctrl.core.signals import Butterworth2
+from pneumatic_pwm_ctrl.core.plant.cylinder import Measurement
 import pytest
 from scipy.signal import butter, lfilter, lfilter_zi
 

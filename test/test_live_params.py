@@ -12,10 +12,10 @@ runs the old value and fails this.  The comparison is exact, over the whole trac
 import math
 
 import numpy as np
-from pneumatic_pwm_ctrl.core.experiment import LoopRunner
-from pneumatic_pwm_ctrl.core.loop import position_loop, teleop_pair
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import LoopRunner
+from pneumatic_pwm_ctrl.core.loop.wiring import position_loop, teleop_pair
 from pneumatic_pwm_ctrl.core.params import check_groups, GROUPS, ParameterError
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
 import pytest
 
 DURATION = 0.4      # s: a step, PWM periods, the soft limit's and the profile's rules
@@ -55,7 +55,7 @@ def _changes(loop_name):
     scenario = load_scenario('E1' if loop_name == 'position' else 'E7')
     groups = scenario.groups('/slave' if loop_name == 'pair' else None)
     used = set()
-    from pneumatic_pwm_ctrl.core import graph
+    from pneumatic_pwm_ctrl.core.loop import graph
     for part in loop.parts:
         used.update(graph.NODES[part.kind]['groups'])
     for g in sorted(used):

@@ -1,5 +1,5 @@
 """
-The lockstep protocol of the plants without ROS (core/lockstep.py), under any delivery.
+The lockstep protocol of the plants without ROS (core/loop/lockstep.py), under any delivery.
 
 An owner and a follower plant exchange /clock, lockstep_ready, sensors and valve
 commands over channels that keep their own order (as DDS topics do) but interleave
@@ -13,7 +13,7 @@ run's sample count (no deadlock, nothing left over).
 from collections import deque
 
 from hypothesis import given, settings, strategies as st
-from pneumatic_pwm_ctrl.core.lockstep import LockstepPlant
+from pneumatic_pwm_ctrl.core.loop.lockstep import LockstepPlant
 
 N = 12
 

@@ -2,8 +2,8 @@
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pneumatic_pwm_ctrl.core.mapping import (duty_map, PRESSURISING, ProfileSelector, VENTING)
-from pneumatic_pwm_ctrl.core.model import Actuation, mode_jerks
+from pneumatic_pwm_ctrl.core.laws.mapping import duty_map, PRESSURISING, ProfileSelector, VENTING
+from pneumatic_pwm_ctrl.core.laws.model import Actuation, mode_jerks
 import pytest
 
 b = st.floats(0.0, 1e4)

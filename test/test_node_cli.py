@@ -15,7 +15,7 @@ import subprocess
 import sys
 
 from harness import graph_env, pick_domain_id, read_stderr_until, sigint_and_wait
-from pneumatic_pwm_ctrl.core import graph as spec
+from pneumatic_pwm_ctrl.core.loop import graph as spec
 from pneumatic_pwm_ctrl.nodes import param_table, ros_args
 import pytest
 

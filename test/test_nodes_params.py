@@ -10,7 +10,7 @@ forwarded.
 
 import math
 
-from pneumatic_pwm_ctrl.core import graph as spec
+from pneumatic_pwm_ctrl.core.loop import graph as spec
 
 
 def _param(name, value):
@@ -66,8 +66,8 @@ def test_inputs_rejected_and_not_forwarded(ros):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from pneumatic_pwm_ctrl.nodes.pwm_scheduler import PwmSchedulerNode
     from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    from pneumatic_pwm_ctrl.nodes.pwm_scheduler import PwmSchedulerNode
     sched = PwmSchedulerNode()
     ctrl = PositionController()
     try:
@@ -89,8 +89,8 @@ def test_inputs_rejected_and_not_forwarded(ros):
 
 def test_reference_group_passes_a_file_reference_through(tmp_path):
     """A scenario's file reference reaches the reference group as it is (path, interpolation)."""
-    from pneumatic_pwm_ctrl.core.references import make_reference
-    from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+    from pneumatic_pwm_ctrl.core.experiments.references import make_reference
+    from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
     (tmp_path / 'r.csv').write_text('t,y\n0,0\n1,0\n1,0.01\n2,0.01\n')
     (tmp_path / 's.yaml').write_text(
         '/**:\n  ros__parameters:\n    scenario:\n'

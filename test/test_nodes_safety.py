@@ -18,8 +18,8 @@ import time
 
 from harness import pick_domain_id
 from pneumatic_pwm_ctrl.core.params import ParameterError
-from pneumatic_pwm_ctrl.core.safety import CLOSED_VALVES, SAFE_DUTY
-from pneumatic_pwm_ctrl.core.validation import check_duty
+from pneumatic_pwm_ctrl.core.safety.guard import CLOSED_VALVES, SAFE_DUTY
+from pneumatic_pwm_ctrl.core.safety.validation import check_duty
 import pytest
 
 DT_NS = 2_000_000
@@ -325,7 +325,7 @@ def test_realtime_plant_closes_its_valves_where_the_watchdog_expires_inside_a_la
     The ERROR status published at once at the trip says valves 0000 (a CI run saw
     it report the valves of the last command: it was published before they closed).
     """
-    from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
+    from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
     from pneumatic_pwm_ctrl.nodes.plant_sim import PlantSim
     from std_msgs.msg import UInt8MultiArray
     node = PlantSim(parameter_overrides=_realtime())
@@ -469,7 +469,7 @@ def test_a_foreign_publisher_on_valve_command_is_a_fault_and_valves_stay_closed(
 
 def test_realtime_reference_watchdog_holds_the_position_then_m1_then_recovers(ros):
     """Issue 21.5: silent reference: hold the measured position, then M1; a fresh one resumes."""
-    from pneumatic_pwm_ctrl.core.safety import FAULT_CODES
+    from pneumatic_pwm_ctrl.core.safety.guard import FAULT_CODES
     from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
     ctrl = PositionController(parameter_overrides=_realtime() + [
         _param('safety.reference_timeout', 0.02), _param('safety.reference_hold', 0.08)])

@@ -24,9 +24,9 @@ import time
 from harness import graph_env, pick_domain_id
 import numpy as np
 from pneumatic_pwm_ctrl.bag.reader import read_bag, series
-from pneumatic_pwm_ctrl.core import graph as spec
+from pneumatic_pwm_ctrl.core.loop import graph as spec
 from pneumatic_pwm_ctrl.core.params import RigParams, SENSOR_NAMES
-from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
+from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
 from pneumatic_pwm_ctrl.hardware.fake_iio import ADC12, ADC16, FakeIIODevice
 import pytest
 
@@ -134,7 +134,7 @@ def roots(tmp_path):
 
 @pytest.mark.parametrize('case', ['16 bit sysfs', '12 bit sysfs', '16 bit buffered'])
 def test_replays_a_recorded_run_within_half_an_adc_step(ros, recorded, roots, case):
-    from pneumatic_pwm_ctrl.core.model import ActuatorModel
+    from pneumatic_pwm_ctrl.core.laws.model import ActuatorModel
     from pneumatic_pwm_ctrl.nodes.common import lockstep_qos
     sys_root, dev_root = roots
     buffered = 'buffered' in case

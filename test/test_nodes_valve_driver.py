@@ -140,18 +140,18 @@ def test_gpio_sim_lines_follow_commands(tmp_path):
         os.rmdir(base)
 
 
-# --- arming (core.arming.Arming inside ValveLogic), with the fake line setter ----------
+# --- arming (core.safety.arming.Arming inside ValveLogic), with the fake line setter ----------
 
 def _armed_logic(auto_arm=False):
-    from pneumatic_pwm_ctrl.core.arming import Arming
     from pneumatic_pwm_ctrl.core.params import ArmingParams, RigParams
+    from pneumatic_pwm_ctrl.core.safety.arming import Arming
     out, clock = Recorder(), FakeClock()
     arming = Arming(RigParams(), ArmingParams(), auto_arm)
     return ValveLogic([17, 27, 22, 23], False, 0.05, out, clock, arming), arming, out
 
 
 def _sample(y=0.0, p=2e5):
-    from pneumatic_pwm_ctrl.core.measurement import Measurement
+    from pneumatic_pwm_ctrl.core.plant.measurement import Measurement
     return Measurement(0.0, y, p, p, 0.0, 0.0, 0.0)
 
 

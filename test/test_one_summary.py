@@ -1,9 +1,9 @@
 """
 One run, one summary: the offline runner's metrics equal those of its bag, to the digit.
 
-The runner's JSON (core/experiment.py) and the run summary of the bag it writes
+The runner's JSON (core/loop/experiment.py) and the run summary of the bag it writes
 (analysis/summary.py, the one pneumatic_graph prints) compute every metric with the
-same functions (core/metrics.py) from the same measured signals, so every key the
+same functions (core/experiments/metrics.py) from the same measured signals, so every key the
 summary reports equals the runner's exactly (``==`` on the floats).  The runner alone
 adds the simulator's truth as ``true_*``.
 """
@@ -12,8 +12,8 @@ import math
 
 from pneumatic_pwm_ctrl.analysis.summary import summarize
 from pneumatic_pwm_ctrl.bag.from_run import write_run_bag
-from pneumatic_pwm_ctrl.core.experiment import run
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run
 import pytest
 
 #: The link of the pair with a delay, jitter, loss and the TDPA (the case that differed).

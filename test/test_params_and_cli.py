@@ -8,9 +8,9 @@ import sys
 import time
 
 from pneumatic_pwm_ctrl.bag.reader import read_bag, valve_states
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
 from pneumatic_pwm_ctrl.core.params import (GROUPS, ModelParams, ParameterError, PlantParams,
                                             ReferenceParams, RigParams)
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -134,7 +134,7 @@ def test_config_core_defaults_is_generated_from_the_code():
                           '--check'], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     sc = load_scenario('E1')
-    from pneumatic_pwm_ctrl.core.scenarios import read_param_yaml, split_groups
+    from pneumatic_pwm_ctrl.core.experiments.scenarios import read_param_yaml, split_groups
     _, groups = split_groups(read_param_yaml(os.path.join(REPO, 'config',
                                                           'core_defaults.yaml')))
     for g, cls in GROUPS.items():

@@ -1,19 +1,19 @@
 """
-core/passivity.py: with the controller on, the observed energy never goes below zero.
+core/teleop/passivity.py: with the controller on, the observed energy never goes below zero.
 
 Over random efforts, flows and channels (delay, jitter, loss) the two ports of the
 delayed link, each budgeted by the other side's input energy received through the
 channel, keep W = E_in_remote - E_out >= 0 at every sample, so the link's net
 energy stays >= 0 (passive); the PC never makes an output larger than it was (no
 force spikes); with the controller off the same observer sees the delayed link
-generate energy.  Also through core.link.TeleopLink with ``passivity: tdpa``.
+generate energy.  Also through core.teleop.link.TeleopLink with ``passivity: tdpa``.
 """
 
 from hypothesis import given, settings, strategies as st
-from pneumatic_pwm_ctrl.core.channel import Channel
-from pneumatic_pwm_ctrl.core.link import TeleopLink
 from pneumatic_pwm_ctrl.core.params import SamplingParams, TeleopParams
-from pneumatic_pwm_ctrl.core.passivity import PassivityPort
+from pneumatic_pwm_ctrl.core.teleop.channel import Channel
+from pneumatic_pwm_ctrl.core.teleop.link import TeleopLink
+from pneumatic_pwm_ctrl.core.teleop.passivity import PassivityPort
 import pytest
 
 T = 0.002

@@ -4,10 +4,10 @@ import math
 
 from hypothesis import given, settings, strategies as st
 import numpy as np
-from pneumatic_pwm_ctrl.core.model import ActuatorModel, mode_jerks
-from pneumatic_pwm_ctrl.core.modes import MODE_VALVES
+from pneumatic_pwm_ctrl.core.laws.model import ActuatorModel, mode_jerks
 from pneumatic_pwm_ctrl.core.params import PlantParams, RigParams
-from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
+from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
+from pneumatic_pwm_ctrl.core.pwm.modes import MODE_VALVES
 import pytest
 
 IDEAL = {'position_noise': 0.0, 'pressure_noise': 0.0, 'force_noise': 0.0,

@@ -5,10 +5,10 @@ import random
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pneumatic_pwm_ctrl.core.mapping import duty_map, VENTING
-from pneumatic_pwm_ctrl.core.model import Actuation
-from pneumatic_pwm_ctrl.core.modes import mode_of, MODE_VALVES, switches_between
-from pneumatic_pwm_ctrl.core.pwm import PwmScheduler, quantise
+from pneumatic_pwm_ctrl.core.laws.mapping import duty_map, VENTING
+from pneumatic_pwm_ctrl.core.laws.model import Actuation
+from pneumatic_pwm_ctrl.core.pwm.modes import mode_of, MODE_VALVES, switches_between
+from pneumatic_pwm_ctrl.core.pwm.scheduler import PwmScheduler, quantise
 
 duties = st.lists(st.floats(0.0, 1.0), min_size=9, max_size=9).filter(lambda d: sum(d) > 0)
 

@@ -1,5 +1,5 @@
 """
-The README's Layout names every package, every core module and every top-level folder.
+The README's Layout names every package, core's subpackages and modules, every top folder.
 
 Issue 24's "where things are" map stays true: a package, a core module or a folder
 added without a line in the map fails here.
@@ -31,8 +31,15 @@ def test_every_core_module_is_named():
     block = _layout()
     core = block.split('  core/', 1)[1].split('  launcher/', 1)[0]
     words = set(re.findall(r'[a-z_]+', core))
-    for name in sorted(os.listdir(os.path.join(PKG, 'core'))):
-        if name.endswith('.py') and not name.startswith('_'):
+    root = os.path.join(PKG, 'core')
+    for name in sorted(os.listdir(root)):
+        if os.path.isfile(os.path.join(root, name, '__init__.py')):
+            assert re.search(rf'^    {name}/ ', core, re.M), f'core/{name}/ has no line'
+            line = re.split(r'\n {4}(?=\S)', core.split(f'    {name}/', 1)[1], 1)[0]
+            for mod in sorted(os.listdir(os.path.join(root, name))):
+                if mod.endswith('.py') and mod != '__init__.py':
+                    assert mod[:-3] in line, f'core/{name}/{mod} is not on its line'
+        elif name.endswith('.py') and name != '__init__.py':
             assert name[:-3] in words, f'core/{name} is not in the README layout'
 
 

@@ -19,12 +19,12 @@ import math
 
 from hypothesis import given, settings, strategies as st
 import numpy as np
-from pneumatic_pwm_ctrl.core import experiment
+from pneumatic_pwm_ctrl.core.experiments.references import (check_reference_spec, make_reference,
+                                                            OVERSHOOT_BOUND, ReferenceSpecError,
+                                                            Sine, Table)
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario, SCENARIOS
+from pneumatic_pwm_ctrl.core.loop import experiment
 from pneumatic_pwm_ctrl.core.params import ParameterError
-from pneumatic_pwm_ctrl.core.references import (check_reference_spec, make_reference,
-                                                OVERSHOOT_BOUND, ReferenceSpecError, Sine,
-                                                Table)
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario, SCENARIOS
 import pytest
 
 

@@ -23,9 +23,9 @@ from pneumatic_pwm_ctrl.analysis.ablations import LOAD_REFERENCE, LOAD_VARIANTS,
 from pneumatic_pwm_ctrl.analysis.metrics import SPLIT_KEYS
 from pneumatic_pwm_ctrl.analysis.plan import build_jobs, FULL, QUICK, SMOKE
 from pneumatic_pwm_ctrl.analysis.results import Results
-from pneumatic_pwm_ctrl.core import metrics as cm
+from pneumatic_pwm_ctrl.core.experiments import metrics as cm
+from pneumatic_pwm_ctrl.core.experiments.scenarios import SCENARIOS
 from pneumatic_pwm_ctrl.core.params import GROUPS
-from pneumatic_pwm_ctrl.core.scenarios import SCENARIOS
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,7 +33,7 @@ PACKAGE = REPO / 'pneumatic_pwm_ctrl'
 TEMPLATES = sorted(Path(writeup.TEMPLATE_DIR).glob('*.j2'))
 DOCS = REPO / 'docs'
 
-#: The metrics run_job gives a position run and a teleoperation run (core/metrics.py,
+#: The metrics run_job gives a position run and a teleoperation run (core/experiments/metrics.py,
 #: analysis/metrics.py and jobs.py's extras).
 POSITION_KEYS = (cm.POSITION_KEYS + cm.TRUE_KEYS + SPLIT_KEYS
                  + ('steady_fraction', 'active_window_hz', 'switches_per_active_window',

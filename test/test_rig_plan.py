@@ -1,5 +1,7 @@
 """
-The rig loop as data and as processes, without ROS: core.loop.rig_position_loop and the launcher.
+The rig loop as data and as processes, without ROS.
+
+core.loop.wiring.rig_position_loop and the launcher.
 
 The rig stack is one process (rig_clock first: it makes the fake tree before
 sensor_driver opens it), its clock starts the run as a clock owner does, the fake
@@ -7,7 +9,7 @@ rig's tree is every node's sensors.sysfs_root, and the launcher refuses what can
 work (a real rig in lockstep, the rig split over processes, --fake-rig alone).
 """
 
-from pneumatic_pwm_ctrl.core.loop import rig_position_loop
+from pneumatic_pwm_ctrl.core.loop.wiring import rig_position_loop
 from pneumatic_pwm_ctrl.launcher import cli, plan
 import pytest
 

@@ -1,5 +1,5 @@
 """
-core.safety: stamp gates, plausibility bounds, soft limits and the plant interlock.
+core.safety.guard: stamp gates, plausibility bounds, soft limits and the plant interlock.
 
 Properties over many random inputs (hypothesis) where the rule is a closed form:
 a soft limit is tripped exactly when the piston is outside the window (until it is
@@ -8,12 +8,12 @@ fresh, ordered stamps.
 """
 
 from hypothesis import given, settings, strategies as st
-from pneumatic_pwm_ctrl.core.modes import MODE_VALVES
 from pneumatic_pwm_ctrl.core.params import ParameterError, SafetyParams
-from pneumatic_pwm_ctrl.core.plant import PneumaticPlant
-from pneumatic_pwm_ctrl.core.safety import (CLOSED_VALVES, LOCKSTEP_LEAD, SAFE_DUTY,
-                                            SensorBounds, SoftLimit, StampGate)
-from pneumatic_pwm_ctrl.core.validation import check_duty, check_valves
+from pneumatic_pwm_ctrl.core.plant.cylinder import PneumaticPlant
+from pneumatic_pwm_ctrl.core.pwm.modes import MODE_VALVES
+from pneumatic_pwm_ctrl.core.safety.guard import (CLOSED_VALVES, LOCKSTEP_LEAD, SAFE_DUTY,
+                                                  SensorBounds, SoftLimit, StampGate)
+from pneumatic_pwm_ctrl.core.safety.validation import check_duty, check_valves
 import pytest
 
 DT_NS = 2_000_000
@@ -151,9 +151,9 @@ def test_plant_interlock_refuses_forbidden_or_malformed_valves(bad):
 def test_offline_runner_holds_m1_at_the_soft_limit():
     """hold: a reference past the soft window stops the loop at the limit, not the end stop."""
     import numpy as np
-    from pneumatic_pwm_ctrl.core.experiment import run_position
-    from pneumatic_pwm_ctrl.core.scenarios import load_scenario
-    from pneumatic_pwm_ctrl.core.safety import SAFE_DUTY
+    from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+    from pneumatic_pwm_ctrl.core.loop.experiment import run_position
+    from pneumatic_pwm_ctrl.core.safety.guard import SAFE_DUTY
     sc = load_scenario('E1')
     sc.duration = 1.5
     sc.reference = {'kind': 'steps', 'levels': [0.049], 'hold': 10.0}
@@ -177,7 +177,7 @@ def test_offline_runner_holds_m1_at_the_soft_limit():
        st.lists(st.floats(0.0, 3.0), min_size=1, max_size=30))
 def test_reference_watchdog_states_follow_the_reference_age(timeout, hold, ages):
     """ReferenceWatchdog: fresh -> the reference; stale -> hold for ``hold`` s -> M1."""
-    from pneumatic_pwm_ctrl.core.safety import ReferenceWatchdog
+    from pneumatic_pwm_ctrl.core.safety.guard import ReferenceWatchdog
     wd = ReferenceWatchdog(timeout, hold)
     t, since = 0.0, None
     for k, age in enumerate(sorted(ages)):        # one silence that grows

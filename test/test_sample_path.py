@@ -9,7 +9,7 @@ import threading
 import time
 import xml.etree.ElementTree as ET
 
-from pneumatic_pwm_ctrl.core.lockstep import LockstepPlant
+from pneumatic_pwm_ctrl.core.loop.lockstep import LockstepPlant
 from pneumatic_pwm_ctrl.nodes.command_guard import CommandSourceGuard, PENDING_GRACE, UNKNOWN
 from pneumatic_pwm_ctrl.nodes.sample_path import dds_profile
 from pneumatic_pwm_ctrl.nodes.sample_path.loop_thread import LoopThread

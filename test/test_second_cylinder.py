@@ -23,10 +23,10 @@ import numpy as np
 from pneumatic_pwm_ctrl.analysis import summary
 from pneumatic_pwm_ctrl.bag import reader
 from pneumatic_pwm_ctrl.cli import experiment
-from pneumatic_pwm_ctrl.core import assembly
-from pneumatic_pwm_ctrl.core.experiment import run_position
-from pneumatic_pwm_ctrl.core.metrics import settles
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.metrics import settles
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop import assembly
+from pneumatic_pwm_ctrl.core.loop.experiment import run_position
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,5 +1,5 @@
 """
-What a soft-limit trip does on the 200 mm cylinder of issue 13 (core.safety, MODEL.md s.11).
+What a soft-limit trip does on the 200 mm cylinder of issue 13 (core.safety.guard, MODEL.md s.11).
 
 config/cylinder_25x200.yaml (25 mm bore, 200 mm stroke, 2 kg, 6 bar gauge supply):
 the soft window is +-96 mm.  ``return`` (the simulated stack's ``auto``): from
@@ -18,11 +18,11 @@ from pathlib import Path
 
 from hypothesis import assume, given, settings, strategies as st
 import numpy as np
-from pneumatic_pwm_ctrl.core import assembly
-from pneumatic_pwm_ctrl.core.arming import supply_threshold
-from pneumatic_pwm_ctrl.core.experiment import run_position
-from pneumatic_pwm_ctrl.core.safety import FAULT_CODES, SAFE_DUTY
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop import assembly
+from pneumatic_pwm_ctrl.core.loop.experiment import run_position
+from pneumatic_pwm_ctrl.core.safety.arming import supply_threshold
+from pneumatic_pwm_ctrl.core.safety.guard import FAULT_CODES, SAFE_DUTY
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -161,8 +161,8 @@ def test_recovery_follows_the_stack_and_can_be_set():
 
 def test_no_supply_in_the_chambers_never_arms():
     """Both chambers below the arming rule's supply threshold: every command is held at M1."""
-    from pneumatic_pwm_ctrl.core.experiment import LoopRunner
-    from pneumatic_pwm_ctrl.core.loop import position_loop
+    from pneumatic_pwm_ctrl.core.loop.experiment import LoopRunner
+    from pneumatic_pwm_ctrl.core.loop.wiring import position_loop
     sc = _scenario(0.0, 1.0, initial_position=-0.098, initial_pressure_p=1.2e5,
                    initial_pressure_n=1.3e5)
     assert 1.3e5 < supply_threshold(sc.build('rig'), sc.build('arming'))

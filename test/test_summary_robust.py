@@ -20,8 +20,8 @@ from pneumatic_pwm_ctrl.bag import messages as msg
 from pneumatic_pwm_ctrl.bag.from_run import write_run_bag
 from pneumatic_pwm_ctrl.bag.reader import SET_ASIDE_KEY
 from pneumatic_pwm_ctrl.bag.writer import BagWriter
-from pneumatic_pwm_ctrl.core.experiment import run
-from pneumatic_pwm_ctrl.core.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+from pneumatic_pwm_ctrl.core.loop.experiment import run
 import pytest
 import yaml
 

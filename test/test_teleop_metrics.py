@@ -2,7 +2,7 @@
 
 import numpy as np
 from pneumatic_pwm_ctrl.analysis.plots import switch_rate, teleop_run_figure
-from pneumatic_pwm_ctrl.core.metrics import highpass_rms, rest_metrics, teleop_metrics
+from pneumatic_pwm_ctrl.core.experiments.metrics import highpass_rms, rest_metrics, teleop_metrics
 import pytest
 
 DT = 0.002
@@ -94,7 +94,8 @@ def test_teleop_metrics_closed_forms():
 
 def test_the_measured_position_makes_the_metrics_and_the_truth_makes_true_keys():
     """One name, one meaning: ``y`` (what a bag holds) always; the truth as ``true_*``."""
-    from pneumatic_pwm_ctrl.core.metrics import TELEOP_POSITION_KEYS, teleop_truth_metrics
+    from pneumatic_pwm_ctrl.core.experiments.metrics import (TELEOP_POSITION_KEYS,
+                                                             teleop_truth_metrics)
     t, m, s, wall = _pair()
     noisy = {k: dict(v, y_true=v['y'], y=v['y'] + 2e-3) for k, v in (('m', m), ('s', s))}
     out = teleop_metrics(t, noisy['m'], noisy['s'], wall)

@@ -1,12 +1,12 @@
-"""Input checks (core/validation.py): what may reach a law or a valve."""
+"""Input checks (core/safety/validation.py): what may reach a law or a valve."""
 
 import itertools
 import math
 
 from hypothesis import given
 from hypothesis import strategies as st
-from pneumatic_pwm_ctrl.core.modes import MODE_VALVES
-from pneumatic_pwm_ctrl.core.validation import check_duty, check_valves, finite, Watchdog
+from pneumatic_pwm_ctrl.core.pwm.modes import MODE_VALVES
+from pneumatic_pwm_ctrl.core.safety.validation import check_duty, check_valves, finite, Watchdog
 import pytest
 
 

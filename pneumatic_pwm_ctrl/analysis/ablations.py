@@ -2,9 +2,9 @@
 Ablations: plant and law variants that isolate why a comparison does or does not hold.
 
 Each variant is a set of parameter-group overrides (ROS-parameter groups of
-core.scenarios) and optionally a plant variant (:data:`PLANT_VARIANTS`), a plant
-class the runner builds in place of core.plant.PneumaticPlant
-(``core.experiment.run(..., factories={'plant_sim': cls})``), for the one effect no
+core.experiments.scenarios) and optionally a plant variant (:data:`PLANT_VARIANTS`), a plant
+class the runner builds in place of core.plant.cylinder.PneumaticPlant
+(``core.loop.experiment.run(..., factories={'plant_sim': cls})``), for the one effect no
 parameter reaches:
 
 * ``disturbance``: an unmodelled force on the piston, band-limited white noise
@@ -21,10 +21,10 @@ reported beside the default results, never substituted for them.
 import numpy as np
 
 from .paper import TABLE_VII
-from ..core.params import (EstimatorParams, ForceParams, OperatorParams, PlantParams,
-                           RigParams, SamplingParams, SCParams)
-from ..core.plant import GRAVITY, PneumaticPlant
-from ..core.signals import Butterworth2
+from ..core.laws.signals import Butterworth2
+from ..core.params import (EstimatorParams, ForceParams, OperatorParams, PlantParams, RigParams,
+                           SamplingParams, SCParams)
+from ..core.plant.cylinder import GRAVITY, PneumaticPlant
 
 DISTURBANCE_RMS_N = 0.3
 DISTURBANCE_CUTOFF_HZ = 20.0

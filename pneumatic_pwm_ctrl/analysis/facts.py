@@ -26,17 +26,16 @@ import numpy as np
 
 from . import comparisons as cmp, forceloop, paper, sctune, sensing
 from .ablations import (ACCEL_DEFAULT, ACCEL_OTHER, ACCEL_TEXT, ACCEL_VARIANT,
-                        DISTURBANCE_CUTOFF_HZ, DISTURBANCE_RMS_N, FORCE_VARIANTS,
-                        LOAD_REFERENCE, LOAD_VARIANTS, SC_VARIANTS, SWEEP_VARIANTS, VARIANTS)
+                        DISTURBANCE_CUTOFF_HZ, DISTURBANCE_RMS_N, FORCE_VARIANTS, LOAD_REFERENCE,
+                        LOAD_VARIANTS, SC_VARIANTS, SWEEP_VARIANTS, VARIANTS)
 from .jobs import RAMP_SETTLE_S
 from .metrics import BAND_FRACTION, HOLD_S
 from .plan import MBC, POSITION_CONTROLLERS, QUICK, SINE_AMPLITUDE, TRACE_E5_FREQ
-from ..core.metrics import VIBRATION_CUTOFF_HZ
-from ..core.model import ActuatorModel
-from ..core.params import (EstimatorParams, ForceParams, GROUPS, PlantParams, RigParams,
-                           SCParams)
-from ..core.plant import GRAVITY, initial_pressures
-from ..core.scenarios import load_scenario, SCENARIOS
+from ..core.experiments.metrics import VIBRATION_CUTOFF_HZ
+from ..core.experiments.scenarios import load_scenario, SCENARIOS
+from ..core.laws.model import ActuatorModel
+from ..core.params import EstimatorParams, ForceParams, GROUPS, PlantParams, RigParams, SCParams
+from ..core.plant.cylinder import GRAVITY, initial_pressures
 
 #: Version of this layout (reproduction.json ``format``); 1 was the verdicts-only file.
 FORMAT = 2

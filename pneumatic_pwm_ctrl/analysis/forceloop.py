@@ -15,9 +15,9 @@ Two measurements of the master force loop (investigation (b) of the reproduction
 import numpy as np
 from scipy.signal import butter, freqz
 
-from ..core.modes import MODE_VALVES
 from ..core.params import ForceParams, PlantParams, RigParams
-from ..core.plant import PneumaticPlant
+from ..core.plant.cylinder import PneumaticPlant
+from ..core.pwm.modes import MODE_VALVES
 
 
 def force_quantum(mode=6, samples=1, plant=None, dt=0.002, settle=0.01):

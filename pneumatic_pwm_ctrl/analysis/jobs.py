@@ -4,7 +4,7 @@ One offline run of the reproduction as a picklable job, and the worker that runs
 A :class:`Job` names a scenario (E1..E7), a controller, a seed, parameter-group
 overrides, an optional reference override (E5/E6 frequency), a plant variant (a name
 of analysis.ablations.PLANT_VARIANTS, the class the runner builds instead of the
-default plant: ``core.experiment.run(..., factories=...)``) and whether the
+default plant: ``core.loop.experiment.run(..., factories=...)``) and whether the
 per-sample traces are wanted back (for the figures).  :func:`run_job` runs it with
 the core runner and returns plain metrics (analysis.metrics: position
 metrics of the measured position plus their ``true_*`` twins, as the runner scores),
@@ -21,9 +21,9 @@ from .ablations import PLANT_VARIANTS
 from .metrics import view_metrics
 from .plots import active_modes
 from .runview import from_result
-from ..core import experiment as core_experiment
-from ..core import metrics as cm
-from ..core.scenarios import load_scenario
+from ..core.experiments import metrics as cm
+from ..core.experiments.scenarios import load_scenario
+from ..core.loop import experiment as core_experiment
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """
 The paper's metrics of a RunView, with the keys of ``pneumatic_experiment --json``.
 
-Definitions and code are those of :mod:`pneumatic_pwm_ctrl.core.metrics` (the offline
+Definitions and code are those of :mod:`pneumatic_pwm_ctrl.core.experiments.metrics` (the offline
 runner's), so one name means one thing in the runner's JSON, the bag report and the
 docs.  Position runs:
 
@@ -20,18 +20,18 @@ docs.  Position runs:
   does not).  LVDT noise sigma_y moves the RMS by at most rms(noise) ~ sigma_y
   (Minkowski), typically by sigma_y^2 / (2 RMS), an overshoot (a maximum) by a few
   sigma_y.
-* At rest (``rest_*``, core.metrics.rest_metrics): over the last 1 s of each step at
+* At rest (``rest_*``, core.experiments.metrics.rest_metrics): over the last 1 s of each step at
   least 2 s long, the worst and mean RMS and peak-to-peak of e, the worst drift (mean
   of the window's second half minus its first), the switches per second, and the
   fraction of steps whose error came inside 10 % of the step.
 
-Teleoperation runs also get every key of core.metrics.teleop_metrics (position RMS in
+Teleoperation runs also get every key of core.experiments.metrics.teleop_metrics (position RMS in
 free motion and in contact, master vibration above 5 Hz, free-motion hand force, ...).
 
 * ``safe_state_s``, ``safe_state_percent``, ``safe_state_trips``, ``first_trip_s``
   (the pair: ``master_*``, ``slave_*``) and ``control_result``: the samples the
   controller's safety layer set the duty (controller_state ``fault`` != 0;
-  core.metrics.safe_state_metrics); None for a bag without that field.
+  core.experiments.metrics.safe_state_metrics); None for a bag without that field.
 
 Teleoperation keys (``teleop_metrics``) are unchanged here: ``true`` picks the true
 positions of a RunResult for them.
@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from ..core import metrics as cm
+from ..core.experiments import metrics as cm
 
 RUNNER_KEYS = cm.POSITION_KEYS[:5] + cm.RUN_KEYS + ('control_result',)
 TELEOP_KEYS = cm.TELEOP_KEYS + tuple(
@@ -106,7 +106,7 @@ def position_metrics(view, band_fraction=BAND_FRACTION, hold=HOLD_S):
 
 
 def rest_keys(rest):
-    """Return the scalar ``rest_*`` keys of core.metrics.rest_metrics (last 1 s of each step)."""
+    """Return the scalar ``rest_*`` keys of core.experiments.metrics.rest_metrics."""
     keys = ('rest_rms_mm', 'rest_rms_mean_mm', 'rest_ptp_mm', 'rest_ptp_mean_mm',
             'rest_drift_mm', 'rest_tnss_hz')
     out = {k: rest[k] for k in keys if k in rest}
@@ -116,7 +116,7 @@ def rest_keys(rest):
 
 
 def teleop_metrics(view, true=True):
-    """Return core.metrics.teleop_metrics of a master/slave RunView (plus its times)."""
+    """Return core.experiments.metrics.teleop_metrics of a master/slave RunView (and its times)."""
     m, s = view.actuators['master'], view.actuators['slave']
     out = {k: None for k in cm.TELEOP_KEYS}
     out['simulated_s'] = _duration(m)

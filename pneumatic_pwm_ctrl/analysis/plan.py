@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from . import sctune
 from .ablations import FORCE_VARIANTS, LOAD_VARIANTS, SC_VARIANTS, SWEEP_VARIANTS, VARIANTS
 from .jobs import make_job
-from ..core.laws import law, PAPER_POSITION_LAWS
+from ..core.laws.registry import law, PAPER_POSITION_LAWS
 
 POSITION_CONTROLLERS = PAPER_POSITION_LAWS
 MBC = ('MBC3', 'MBC7')

@@ -22,7 +22,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..core.modes import MODE_VALVES  # noqa: E402
+from ..core.pwm.modes import MODE_VALVES  # noqa: E402
 
 PAPER_OFFSET_MM = 50.0
 MODE_COLOURS = {1: '#bbbbbb', 2: '#1f77b4', 3: '#ff7f0e', 4: '#2ca02c', 5: '#d62728',
@@ -203,13 +203,13 @@ def teleop_run_figure(runs, path, window=0.5, zoom=None, zoom_width=0.4, suptitl
     (N, 4)) and ``wall_position`` (m).  Rows: master and slave positions (mm, centred
     frame) with the wall; the hand's force on the master (load cell) and the force the
     environment exerts on the slave, sign-flipped (-F_env), which transparency makes
-    equal; the master position above 5 Hz (core.metrics.highpass, the vibration
+    equal; the master position above 5 Hz (core.experiments.metrics.highpass, the vibration
     metric); the switching rate of each actuator (all four valves, switches per
     second over a centred ``window`` s window); the active modes of both actuators over
     ``zoom`` = (t0, t1) s (default: the ``zoom_width`` s with the most master
     switching), shaded in the rows above.
     """
-    from ..core.metrics import highpass
+    from ..core.experiments.metrics import highpass
     n = len(runs)
     fig, axes = plt.subplots(5, n, figsize=(5.2 * n + 0.8, 11.0), squeeze=False,
                              gridspec_kw={'height_ratios': [3, 2.4, 1.6, 1.8, 1.8]})

@@ -20,7 +20,7 @@ Everything is computed from the bag alone.  The amplitude for the RMS % comes fr
 the stored parameters (``scenario.amplitude``, else the named scenario E1..E6, else
 the scenario file named if it is still there), else from the reference (median step,
 or half the range of a smooth one).  The position in a bag is the MEASURED one, and
-so is the position the runner's metrics of the same name score (core.metrics: one
+so is the position the runner's metrics of the same name score (core.experiments.metrics: one
 name, one meaning); the runner's ``true_*`` keys of the simulator's true position have
 no bag counterpart.  A bag cut short is reported as far as it goes and says so.
 
@@ -39,7 +39,7 @@ import numpy as np
 from .metrics import clean, POSITION_KEYS, RUNNER_KEYS, SPLIT_KEYS, TELEOP_KEYS, view_metrics
 from .runview import from_bag
 from ..bag.reader import BagError
-from ..core.metrics import SAFE_STATE_LIMIT_PERCENT
+from ..core.experiments.metrics import SAFE_STATE_LIMIT_PERCENT
 
 PROG = 'pneumatic_bag_report'
 

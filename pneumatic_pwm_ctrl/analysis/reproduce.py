@@ -43,8 +43,8 @@ from . import comparisons as cmp
 from .ablations import LOAD_REFERENCE, LOAD_VARIANTS, SC_VARIANTS
 from .plan import build_jobs, PLANS
 from .results import run_jobs
+from ..core.experiments.scenarios import read_param_yaml
 from ..core.params import ParameterError, SCParams
-from ..core.scenarios import read_param_yaml
 
 PROG = 'pneumatic_reproduce'
 SC_FILE = os.path.join('config', 'sc_thresholds.yaml')
@@ -260,7 +260,7 @@ def main(argv=None):
         jobs = build_jobs(plan, sc_overrides)
         executor = None
         if args.dask:
-            from ..core.executors import make_executor
+            from ..core.loop.executors import make_executor
             try:
                 executor = make_executor(dask=args.dask)
             except (RuntimeError, OSError, ValueError) as exc:

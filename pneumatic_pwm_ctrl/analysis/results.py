@@ -2,7 +2,7 @@
 Results of a reproduction: per-seed metrics by key, seed means, and the job pool.
 
 The pool runs :func:`pneumatic_pwm_ctrl.analysis.jobs.run_job` through the package's
-one executor interface (core/executors.py: local worker processes, ``fork`` where
+one executor interface (core/loop/executors.py: local worker processes, ``fork`` where
 available so the compiled plant kernel is loaded once per worker, or a Dask cluster),
 longest jobs first, and reports progress on stderr.
 """
@@ -17,7 +17,7 @@ import numpy as np
 
 from .jobs import run_job
 from .plan import cost
-from ..core.executors import make_executor
+from ..core.loop.executors import make_executor
 
 
 class Results:

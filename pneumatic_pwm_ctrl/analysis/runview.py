@@ -15,7 +15,7 @@ on the timeline of that actuator's ``joint_states`` (one row per sample):
     valves   (N, 4) valve states U1..U4
     duty     (N, 9) duty cycles d_1..d_9
     state    (N, k) controller_state u, s, f, b6, b7, profile (, fault)
-    fault    the controller's safe-state cause per sample (core.safety.FAULT_CODES,
+    fault    the controller's safe-state cause per sample (core.safety.guard.FAULT_CODES,
              0 = the law ran), controller_state's ``fault``; None if the bag has none
     force    load cell (N), tau actuator force from the pressures (N)
 
@@ -30,13 +30,14 @@ import os
 import numpy as np
 
 from ..bag import reader
-from ..core.metrics import amplitude_from_reference
+from ..core.experiments.metrics import amplitude_from_reference
+from ..core.experiments.scenarios import load_scenario, SCENARIOS
 from ..core.params import PlantParams
-from ..core.scenarios import load_scenario, SCENARIOS
+from ..core.topics import CONTROLLER_STATE_LABELS
 
 NAMESPACES = ('actuator', 'master', 'slave')
-#: controller_state's fields (bag.messages.CONTROLLER_STATE_LABELS), from a RunResult.
-STATE_LABELS = ('u', 's', 'f', 'b6', 'b7', 'profile', 'fault')
+#: controller_state's fields (core/topics.py), from a RunResult.
+STATE_LABELS = CONTROLLER_STATE_LABELS
 
 
 @dataclass
@@ -317,7 +318,7 @@ def _cut(act, n):
 # --------------------------------------------------------------------------
 # from an offline run
 def from_result(result, scenario=None):
-    """Build a RunView from a core.experiment.RunResult (keeps the true position)."""
+    """Build a RunView from a core.loop.experiment.RunResult (keeps the true position)."""
     acts = {}
     for name, trace in result.actuators.items():
         d = trace.data

@@ -23,7 +23,7 @@ is later judged (no E2/E3 numbers, no switching rate):
    the 4 cm step transients, which the thresholds hardly change.
 2. Bounded rest behaviour of the order of the paper's Table VII, the same limits the
    closed-loop test puts on every law (test/test_closed_loop.py imports them): at
-   rest, over the last 1 s of each E1 step (core.metrics.rest_metrics; seed means),
+   rest, over the last 1 s of each E1 step (core.experiments.metrics.rest_metrics; seed means),
    the mean over the steps of the error RMS <= 2 x 0.8 mm, every step's RMS <= 3 x
    0.8 mm and peak-to-peak <= 1.5 x 5.3 mm (0.8 and 5.3 mm: Table VII's largest
    steady RMS and oscillation, MBC3 and MBC7), and no drift away from the level over

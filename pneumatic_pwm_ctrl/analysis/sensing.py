@@ -1,7 +1,7 @@
 """
 What the sensor noise does to the law's estimates (investigation (a)).
 
-:func:`estimate_noise` feeds the law's state estimator (core.signals.StateEstimator,
+:func:`estimate_noise` feeds the law's state estimator (core.laws.signals.StateEstimator,
 the model and estimator parameters of the defaults) with the default plant's sensor
 noise on a piston at rest at the plant's initial pressures, and returns the standard
 deviation of its y' and y'', of the sliding variable s = e'' + 2 w e' + w^2 e the SC law
@@ -12,10 +12,10 @@ noise alone can make the valves switch at rest.
 
 import numpy as np
 
-from ..core.model import ActuatorModel
+from ..core.laws.model import ActuatorModel
+from ..core.laws.signals import StateEstimator
 from ..core.params import EstimatorParams, PlantParams, RigParams
-from ..core.plant import initial_pressures
-from ..core.signals import StateEstimator
+from ..core.plant.cylinder import initial_pressures
 
 
 def estimate_noise(source='force_balance', seconds=4.0, fs=500.0, omega=60.0, seed=0,

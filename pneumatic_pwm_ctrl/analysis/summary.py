@@ -2,13 +2,13 @@
 Metrics of a recorded graph run: ``python -m pneumatic_pwm_ctrl.analysis.summary BAG``.
 
 Reads the bag with pneumatic_pwm_ctrl.bag.reader and computes the offline
-runner's numbers (core.metrics: position_metrics, teleop_metrics) from the
+runner's numbers (core.experiments.metrics: position_metrics, teleop_metrics) from the
 measured signals: for a position loop (/actuator) RMS error (% of the amplitude
 the bag report uses: scenario.amplitude, the named scenario's, else the
 reference's), TNSS, switches and overshoot, with the runner's meaning; for the
 teleoperation pair (/master, /slave) position RMS, force RMS in contact,
 switches master / slave / total and TNSS.  Per actuator the safe state, from
-controller_state's ``fault`` field (core.metrics.safe_state_metrics: time, % of the
+controller_state's ``fault`` field (core.experiments.metrics.safe_state_metrics: time, % of the
 run, trips, first trip; the pair's prefixed master_ / slave_) and ``control_result``;
 a bag without that field gives None.  No rclpy needed.
 """
@@ -22,9 +22,9 @@ import numpy as np
 
 from .runview import flat_parameters, run_seeds, scenario_amplitude
 from ..bag import reader
-from ..core.metrics import (control_result, position_metrics, safe_state_causes,
-                            SAFE_STATE_KEYS, SAFE_STATE_LIMIT_PERCENT, safe_state_metrics,
-                            teleop_metrics)
+from ..core.experiments.metrics import (control_result, position_metrics, safe_state_causes,
+                                        SAFE_STATE_KEYS, SAFE_STATE_LIMIT_PERCENT,
+                                        safe_state_metrics, teleop_metrics)
 from ..core.params import PlantParams
 
 
@@ -40,7 +40,7 @@ def _safe_state(bag, ns, dt, prefix='', causes=None):
     Return the safe-state keys of one actuator from its controller_state messages.
 
     ``causes`` (a dict, optional) receives ``{prefix: {name: s}}``
-    (core.metrics.safe_state_causes) for the warning line; they are no metrics.
+    (core.experiments.metrics.safe_state_causes) for the warning line; they are no metrics.
     """
     try:
         _, values, labels = reader.controller_state(bag, ns)
@@ -158,8 +158,8 @@ def _note_skipped(out, bag):
 
 def warm_up():
     """Import what a summary needs (scipy.signal, matplotlib): about a second."""
-    from ..core import metrics
     from . import plots  # noqa: F401
+    from ..core.experiments import metrics
     metrics.highpass(np.zeros(64), 0.002)
 
 

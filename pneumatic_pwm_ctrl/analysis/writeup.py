@@ -22,8 +22,8 @@ import re
 from . import facts as reproduction_facts
 from . import paper, plots, sctune
 from .plan import MBC, POSITION_CONTROLLERS, SINE_AMPLITUDE, TRACE_E5_FREQ
+from ..core.experiments.scenarios import SCENARIOS
 from ..core.params import ForceParams
-from ..core.scenarios import SCENARIOS
 
 TEMPLATE_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'templates')
 TEMPLATE = 'reproduction.md.j2'

@@ -12,7 +12,7 @@ bytes equal rosbags' serialization of the same message and what a raw DDS
 subscription receives (test/test_sample_path_codecs.py checks both, over random
 messages); :meth:`Codec.rosbags` gives the rosbags message for that check.
 
-``CODECS`` holds the codec of each sample type of core/graph.py; any other type
+``CODECS`` holds the codec of each sample type of core/loop/graph.py; any other type
 (diagnostics, parameter events, strings) goes through nodes/sample_path/generic.py
 (``rclpy.serialize_message`` on the publishing thread, a rosbags round trip on the
 writer thread, which zeroes the padding ``serialize_message`` leaves uninitialised).

@@ -1,5 +1,5 @@
 """
-Write an offline run (core.experiment.RunResult) as a bag with the graph's topics.
+Write an offline run (core.loop.experiment.RunResult) as a bag with the graph's topics.
 
 The topics and types are the ROS graph's (docs/INTERFACES.md) inside the namespace
 of each actuator (``/actuator``, or ``/master`` and ``/slave``), stamped with the
@@ -30,8 +30,7 @@ def _write_actuator(bag, ns, t_ns, d, noise, reference_topic):
         bag.write(f'{ns}/duty_cycle', tk, msg.duty_cycle(d['duty'][k]))
         bag.write(f'{ns}/valve_command', tk, msg.valve_command(d['valves'][k]))
         bag.write(f'{ns}/controller_state', tk, msg.controller_state(
-            [d['u'][k], d['s'][k], d['f'][k], d['b6'][k], d['b7'][k], d['profile'][k],
-             d['fault'][k]]))
+            [d[name][k] for name in msg.CONTROLLER_STATE_LABELS]))
 
 
 def write_run_bag(path, result, extra_parameters=None):

@@ -15,38 +15,27 @@ from typing import Any
 import numpy as np
 from rosbags.typesys import get_typestore, Stores
 
+from ..core import topics
+
 #: The ROS 2 Jazzy typestore used to build, serialise and deserialise messages.
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
-#: Message type of every topic of docs/INTERFACES.md (relative names,
-#: except the absolute /diagnostics and /clock).
-TOPIC_TYPES: dict[str, str] = {
-    'joint_states': 'sensor_msgs/msg/JointState',
-    'pressure_p': 'sensor_msgs/msg/FluidPressure',
-    'pressure_n': 'sensor_msgs/msg/FluidPressure',
-    'load_cell': 'geometry_msgs/msg/WrenchStamped',
-    'external_force': 'geometry_msgs/msg/WrenchStamped',
-    'reference': 'trajectory_msgs/msg/JointTrajectory',
-    'force_reference': 'geometry_msgs/msg/WrenchStamped',
-    'duty_cycle': 'std_msgs/msg/Float64MultiArray',
-    'valve_command': 'std_msgs/msg/UInt8MultiArray',
-    'controller_state': 'std_msgs/msg/Float64MultiArray',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-    '/clock': 'rosgraph_msgs/msg/Clock',
-}
+#: Message type of every recorded topic (core/topics.py: relative names, except the
+#: absolute /diagnostics and /clock).
+TOPIC_TYPES: dict[str, str] = dict(topics.RECORDED_TYPES)
 
 #: Joint name of the piston.
 JOINT_NAME = 'piston'
-#: Mode labels of the duty cycle vector and its layout label.
-MODE_LABELS = tuple(f'M{i}' for i in range(1, 10))
-DUTY_CYCLE_LABEL = 'mode:' + ','.join(MODE_LABELS)
+#: Mode labels of the duty cycle vector and its layout label (core/topics.py).
+MODE_LABELS = topics.labels('duty_cycle')
+DUTY_CYCLE_LABEL = topics.layout_label('duty_cycle')
 #: Valve labels of the valve command vector and its layout label.
-VALVE_LABELS = ('U1', 'U2', 'U3', 'U4')
-VALVE_COMMAND_LABEL = 'valve:' + ','.join(VALVE_LABELS)
-#: Default labels of controller_state and the prefix of its layout label (``fault``:
-#: the sample's safe-state cause, core.safety.FAULT_CODES, 0 = the law ran).
-CONTROLLER_STATE_LABELS = ('u', 's', 'f', 'b6', 'b7', 'profile', 'fault')
-CONTROLLER_STATE_PREFIX = 'state:'
+VALVE_LABELS = topics.labels('valve_command')
+VALVE_COMMAND_LABEL = topics.layout_label('valve_command')
+#: Labels of controller_state and the prefix of its layout label (``fault``: the
+#: sample's safe-state cause, core.safety.guard.FAULT_CODES, 0 = the law ran).
+CONTROLLER_STATE_LABELS = topics.CONTROLLER_STATE_LABELS
+CONTROLLER_STATE_PREFIX = topics.MESSAGES['controller_state'].label + ':'
 
 _T = TYPESTORE.types
 Time = _T['builtin_interfaces/msg/Time']

@@ -5,14 +5,14 @@ pneumatic_experiment: run one scenario offline (no ROS) and print its metrics.
                          [--duration S] [--json] [--bag DIR]
 
 Every argument, the scenario file, its reference (CSV table included) and every
---params file are checked before the run starts (core.scenarios.Scenario.validate).
+--params file are checked before the run starts (core.experiments.scenarios.Scenario.validate).
 
 A run that spends time in a safe state (the controller's safety layer, not the law,
 set the duty: a soft-limit trip, an invalid law output) says so: the metrics carry
 ``safe_state_s``, ``safe_state_percent``, ``safe_state_trips`` and ``first_trip_s``
 (the pair: ``master_*`` and ``slave_*``), stderr has one WARNING line per actuator
 that was in one, and ``control_result`` is false when any actuator spent more than
-core.metrics.SAFE_STATE_LIMIT_PERCENT (1 %) of the run's samples in a safe state:
+core.experiments.metrics.SAFE_STATE_LIMIT_PERCENT (1 %) of the run's samples in a safe state:
 its tracking metrics then score the safety layer, not the law.
 
 Exit status: 0 done, 2 bad arguments or files (one line on stderr naming the file, the
@@ -29,15 +29,15 @@ import signal
 import sys
 import time
 
-from ..core.experiment import run
-from ..core.metrics import report_keys, SAFE_STATE_LIMIT_PERCENT
+from ..core.experiments.metrics import report_keys, SAFE_STATE_LIMIT_PERCENT
+from ..core.experiments.scenarios import load_scenario, read_param_yaml, SCENARIOS, split_groups
+from ..core.laws.position import POSITION_LAWS
+from ..core.loop.experiment import run
 from ..core.params import ParameterError
-from ..core.position import POSITION_LAWS
-from ..core.safety import FAULT_NAMES
-from ..core.scenarios import load_scenario, read_param_yaml, SCENARIOS, split_groups
+from ..core.safety.guard import FAULT_NAMES
 
 CONTROLLERS = POSITION_LAWS
-#: Exit status of a run that is not a control result (core.metrics.control_result).
+#: Exit status of a run that is not a control result (core.experiments.metrics.control_result).
 EXIT_SAFE_STATE = 3
 
 

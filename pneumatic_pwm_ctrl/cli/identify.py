@@ -20,8 +20,8 @@ import sys
 import time
 
 from .experiment import OneLineParser
+from ..core.experiments.scenarios import read_param_yaml, split_groups
 from ..core.params import ParameterError, PlantParams, RigParams
-from ..core.scenarios import read_param_yaml, split_groups
 
 PROG = 'pneumatic_identify'
 
@@ -89,7 +89,7 @@ def main(argv=None):
         print(f'{PROG}: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
 
-    from ..core.executors import make_executor
+    from ..core.loop.executors import make_executor
     from ..ident.fit import identify
     from ..ident.output import caveats, parameter_file, table
     from ..ident.replay import figure, replay

@@ -4,7 +4,7 @@ Compiled kernels on demand: numba only in the processes that integrate a plant.
 ``@kernel`` registers a plain-Python function and returns it unchanged, so importing
 a module that defines kernels never imports numba (a controller process stays lean:
 numba costs ~57 MB and ~0.5 s per process).  :func:`compile_kernels` (called by the
-first :class:`~pneumatic_pwm_ctrl.core.plant.PneumaticPlant`) compiles every
+first :class:`~pneumatic_pwm_ctrl.core.plant.cylinder.PneumaticPlant`) compiles every
 registered kernel with ``numba.njit(cache=True)`` in registration order and rebinds
 its name in each module namespace that holds the Python function, so kernels calling
 kernels call compiled code, and Python callers that look the kernel up through its
@@ -49,7 +49,7 @@ def compile_kernels():
     """
     Compile every registered kernel (once each per process); return True if compiled.
 
-    Kernels registered after a first call (a module imported later, e.g. core/batch.py)
+    Kernels registered after a first call (a module imported later, e.g. core/loop/batch.py)
     are compiled by the next call.
     """
     global _compiled, _done

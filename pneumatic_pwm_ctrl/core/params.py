@@ -18,7 +18,7 @@ one line of YAML.  The rest belong to one law, block or node each.
 from dataclasses import dataclass, field, fields, make_dataclass, replace
 import math
 
-from .references import DEFAULT_INTERPOLATION, INTERPOLATIONS
+from .experiments.references import DEFAULT_INTERPOLATION, INTERPOLATIONS
 
 
 class ParameterError(ValueError):
@@ -429,7 +429,7 @@ class MBCParams(ParamSet):
 
 @dataclass(frozen=True)
 class StiffnessParams(ParamSet):
-    """9-mode stiffness holding (core/stiffness.py; beyond the paper, its Sec. VI)."""
+    """9-mode stiffness holding (core/laws/stiffness.py; beyond the paper, its Sec. VI)."""
 
     group = 'stiffness'
     pressure_sum: float = spec(4e5, 'Pa', 1e4, 4e6,
@@ -496,7 +496,7 @@ class ForceParams(ParamSet):
     band_rule: str = spec('force_step', '', 0, 0,
                           "'force_step': the M1 and half-mode bands sized every sample from "
                           'the model so that one sample of the smallest action lands inside '
-                          "them (epsilon and beta the floors; core/force.py); 'fixed': "
+                          "them (epsilon and beta the floors; core/laws/force.py); 'fixed': "
                           "epsilon and beta as given (the paper's law)",
                           "App. A, (B3) tau' = M b_i: one 0.9 ms pulse moves tau by 1.7-4 N, "
                           "more than the paper's 0.5 / 1.7 N bands, which then limit-cycle "
@@ -505,7 +505,7 @@ class ForceParams(ParamSet):
                               'band_rule force_step: scale of the sized bands (1: one '
                               'sample of the smallest action just lands inside; below 1 '
                               'the relay dithers, above 1 it holds longer)',
-                              'the rule itself (core/force.py); trade-off measured in '
+                              'the rule itself (core/laws/force.py); trade-off measured in '
                               'docs/teleop_master.md')
 
     def check_consistency(self):
@@ -661,7 +661,7 @@ class SafetyParams(ParamSet):
 
 @dataclass(frozen=True)
 class ReferenceParams(ParamSet):
-    """The position reference y_d(t) (core/references.py); the fields of its ``kind``."""
+    """The position reference y_d(t) (core/experiments/references.py), the fields of its kind."""
 
     group = 'reference'
     kind: str = spec('steps', '', 0, 0, 'steps | sine | sawtooth | file', 'EXPERIMENTS.md',
@@ -707,7 +707,7 @@ class ReferenceParams(ParamSet):
 
 @dataclass(frozen=True)
 class TeleopParams(ParamSet):
-    """The force-position coupling of the pair (core/teleop.py Coordinator, MODEL.md s.9)."""
+    """The force-position coupling of the pair (core/teleop/link.py TeleopLink, MODEL.md s.9)."""
 
     group = 'teleop'
     derivative_cutoff: float = spec(20.0, 'Hz', 0.5, 240.0,
@@ -715,7 +715,7 @@ class TeleopParams(ParamSet):
                                     "position into the slave's y_d', y_d''",
                                     'ASSUMPTION: 2x the operator band (< 10 Hz)', live=False)
     delay: float = spec(0.0, 's', 0.0, 2.0, 'one-way delay of each direction of the '
-                        'master-slave link, in whole samples (core/channel.py)',
+                        'master-slave link, in whole samples (core/teleop/channel.py)',
                         "Sec. V-C: the paper's pair shares one site (no delay)", live=False)
     jitter: float = spec(0.0, 's', 0.0, 1.0, 'extra delay per message, uniform in [0, '
                          'jitter], whole samples; the order is kept', 'ASSUMPTION: none',
@@ -726,7 +726,7 @@ class TeleopParams(ParamSet):
                              'ASSUMPTION', live=False)
     passivity: str = spec('none', '', 0, 0, "delay-robust coupling: 'none' (the paper's) "
                           "or 'tdpa' (time-domain passivity observer and controller on "
-                          'both ports, core/passivity.py)',
+                          'both ports, core/teleop/passivity.py)',
                           'Ryu, Artigas & Preusche 2010; Artigas et al. 2011', live=False,
                           choices=('none', 'tdpa'))
     drift_time_constant: float = spec(0.5, 's', 0.0, 100.0,
@@ -748,7 +748,7 @@ def check_reference_reach(reference, rig):
     purpose.)  A reference that cannot be built raises its own error, keyed
     ``reference.<key>``.
     """
-    from .references import make_reference
+    from .experiments.references import make_reference
     try:
         lo, hi = make_reference(reference.spec_dict()).extent()
     except ValueError as exc:
@@ -790,7 +790,7 @@ def check_groups(groups):
 @dataclass(frozen=True)
 class ArmingParams(ParamSet):
     """
-    When the valve side may arm (core/arming.py): the plausibility rule of a sample.
+    When the valve side may arm (core/safety/arming.py): the plausibility rule of a sample.
 
     Read by every valve-side node (plant_sim, valve_driver) and by sensor_driver's
     activation.  Supply pressure is inferred from the two chamber sensors (the rig has

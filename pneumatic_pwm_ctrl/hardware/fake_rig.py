@@ -1,7 +1,7 @@
 """
 The package's plant behind a fake IIO tree and fake GPIO lines: a rig to rehearse on.
 
-:class:`FakeRig` owns a core.assembly.PlantBlock (the simulated actuator, its noise
+:class:`FakeRig` owns a core.loop.assembly.PlantBlock (the simulated actuator, its noise
 and the scenario's disturbance) and a hardware.fake_iio.FakeIIODevice.  Each sample
 ``write_sample(t)`` measures the plant at t and writes the ADC codes of that
 measurement into the tree through the ``sensors`` calibration (the inverse of what
@@ -14,9 +14,9 @@ simulated loop only by the ADC's quantisation (one code step of each sensor:
 """
 
 from .fake_iio import ADC12, ADC16, FakeIIODevice
-from ..core.assembly import PlantBlock
+from ..core.loop.assembly import PlantBlock
 from ..core.params import SENSOR_NAMES
-from ..core.safety import CLOSED_VALVES
+from ..core.safety.guard import CLOSED_VALVES
 
 ADCS = {'ADC16': ADC16, 'ADC12': ADC12}
 
@@ -33,8 +33,8 @@ def adc_rounded_plant(sensors, model_rig, adc='ADC16'):
     pressures; the velocity stays the simulator's (no law reads it).  So the offline
     run of this plant is the fake rig's lockstep loop without files or ROS.
     """
-    from ..core.model import ActuatorModel
-    from ..core.plant import PneumaticPlant
+    from ..core.laws.model import ActuatorModel
+    from ..core.plant.cylinder import PneumaticPlant
     spec = ADCS[adc]
     lo, hi = ((-(1 << (spec['bits'] - 1)), (1 << (spec['bits'] - 1)) - 1) if spec['signed']
               else (0, (1 << spec['bits']) - 1))

@@ -10,17 +10,17 @@ every sensor gave a plausible value; then ``y`` (m, centred frame), ``p_p``,
 position through a 2nd-order Butterworth at ``sensors.velocity_cutoff``, then a
 backward difference, restarted after every withheld sample) and ``tau`` (N: the
 actuator force A_P P_P - A_N P_N - (A_P - A_N) P_atm with the model's areas) hold
-it, like core.plant.Measurement.  Otherwise nothing of the sample is to be used:
+it, like core.plant.cylinder.Measurement.  Otherwise nothing of the sample is to be used:
 ``state[i]`` holds each sensor's fault code and :meth:`SensorFrontEnd.faults` the
 reasons.  No ROS here; time is an argument (ns).
 """
 
 from .iio import IIOReader
 from .plausibility import ChannelCheck, FAULT_KIND, OK, OUT_OF_SPAN, STUCK, UNREADABLE
-from ..core.model import ActuatorModel
+from ..core.laws.model import ActuatorModel
+from ..core.laws.signals import Butterworth2, Differentiator
 from ..core.params import SENSOR_NAMES
-from ..core.plant import Measurement
-from ..core.signals import Butterworth2, Differentiator
+from ..core.plant.cylinder import Measurement
 
 #: Fault name of a buffered capture that delivered no scan for sensors.scan_timeout.
 NO_SCAN = 'adc_no_scan'
@@ -125,7 +125,7 @@ class SensorFrontEnd:
         return True
 
     def measurement(self):
-        """Return the last good sample as a core.plant.Measurement (t in s)."""
+        """Return the last good sample as a core.plant.cylinder.Measurement (t in s)."""
         return Measurement(self.t_ns * 1e-9, self.y, self.p_p, self.p_n, self.force,
                            self.tau, self.velocity)
 

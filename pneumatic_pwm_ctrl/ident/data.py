@@ -15,7 +15,7 @@ import numpy as np
 
 from ..bag import reader
 from ..bag.messages import stamp_ns
-from ..core.modes import mode_of
+from ..core.pwm.modes import mode_of
 
 NEEDED = ('joint_states', 'pressure_p', 'pressure_n', 'valve_command')
 

@@ -13,14 +13,14 @@ Stages (docs/identification.md):
 3. Delays (global start): a grid of opening / closing delays through the batch
    pressure path, from the stage 2 flows.
 4. Pressure output error: scipy.optimize.least_squares on the simulated chamber
-   pressures (core/batch.py pressure path, the piston moved along the recorded
+   pressures (core/loop/batch.py pressure path, the piston moved along the recorded
    position, segments restarted from the measured pressures) over C_1..C_4, b, the
    two delays and the dead volumes; the finite-difference Jacobian is one population
    on the executor.
 5. Mechanics (closed form): the force balance M y'' = tau + F_ext - b_v y' - F_fric(y')
    on Savitzky-Golay derivatives of the position, linear in M, b_v, F_c and F_s - F_c,
    on samples of steady sliding.
-6. Dry friction by position output error: the whole plant (core/batch.py full path)
+6. Dry friction by position output error: the whole plant (core/loop/batch.py full path)
    over slow segments restarted from the measured state, least squares on F_c,
    F_s - F_c and b_v (stiction shows in sticking and breakaway, not in sliding).
 
@@ -38,10 +38,10 @@ import time
 import numpy as np
 
 from ..core._jit import compile_kernels, kernel
-from ..core.batch import parameter_arrays, simulate_pressures
-from ..core.executors import SerialExecutor
-from ..core.flow import mass_flow
+from ..core.loop.batch import parameter_arrays, simulate_pressures
+from ..core.loop.executors import SerialExecutor
 from ..core.params import PlantParams, RigParams
+from ..core.plant.flow import mass_flow
 
 RIG_FIELDS = frozenset(name for name, *_ in RigParams.describe())
 
@@ -472,7 +472,7 @@ POSITION_SCALE = 1e-5    # m per residual unit (the LVDT noise is 2e-5 m)
 
 class FrictionProblem:
     """
-    Dry friction by position output error of the whole plant (core/batch.py full path).
+    Dry friction by position output error of the whole plant (core/loop/batch.py full path).
 
     Segments of ``segment`` samples in which the piston moves slowly (|y'| below
     ``v_max`` throughout: holds and ramps, where it sticks and breaks away) start from
@@ -510,7 +510,7 @@ class FrictionProblem:
 
 def position_residuals(param_list, data):
     """Executor job: position residual vectors (POSITION_SCALE units) of PlantParams."""
-    from ..core.batch import simulate_full
+    from ..core.loop.batch import simulate_full
     vecs, delays, steps = parameter_arrays(param_list)
     n_seg, n_set, seg = len(data['start']), len(param_list), data['segment']
     index = np.repeat(np.arange(n_set), n_seg)

@@ -1,7 +1,7 @@
 """
 Replay a record's valve commands on a simulator: how well it reproduces the rig.
 
-``replay(plant, record)`` drives core/batch.py with the recorded commands (and load
+``replay(plant, record)`` drives core/loop/batch.py with the recorded commands (and load
 cell force) and returns the simulated and measured signals and their RMS errors:
 
 * pressures on the recorded position (the pressure path, restarted from the
@@ -13,7 +13,7 @@ cell force) and returns the simulated and measured signals and their RMS errors:
 
 import numpy as np
 
-from ..core.batch import parameter_arrays, simulate_full, simulate_pressures
+from ..core.loop.batch import parameter_arrays, simulate_full, simulate_pressures
 
 
 def _segments(n, length):

@@ -11,9 +11,9 @@ import numpy as np
 
 from .data import Record
 from .fit import RIG_FIELDS
-from ..core.experiment import run
+from ..core.experiments.scenarios import load_scenario
+from ..core.loop.experiment import run
 from ..core.params import RigParams
-from ..core.scenarios import load_scenario
 
 #: Closed-loop validation: MBC7 on E1 (steps: its TNSS is ill-conditioned, +-10 % for 1 %
 #: of static friction) and E5 (sine: well-conditioned).
@@ -136,10 +136,10 @@ def evaluate_rig(seed, executor=None, workdir=None, quiet=True, validation_seeds
     import os
     import tempfile
     import time
-    from ..bag.from_run import write_run_bag
     from .data import load_record
     from .fit import identify
     from .replay import replay
+    from ..bag.from_run import write_run_bag
     rig = draw_rig(np.random.default_rng(seed))
     tmp = tempfile.mkdtemp(prefix=f'rig{seed}_', dir=workdir)
     t0 = time.perf_counter()

@@ -9,16 +9,16 @@ pneumatic_graph: run a loop of the package as a ROS 2 graph, record it, summaris
     pneumatic_graph pair --side slave --peer MASTER_HOST [options]   # on the slave host
 
 (scripts/position_loop.sh and scripts/teleop_pair.sh run these.)  The loop is the
-one wiring of core/loop.py; every node gets its node-level parameters from one
+one wiring of core/loop/wiring.py; every node gets its node-level parameters from one
 params file the launcher writes next to the bag (BAG.logs/run_params.yaml, keyed by
 fully qualified node names; ``--params FILE`` files come after it and win), the
 nodes' logs go to BAG.logs/LABEL.log, and the run's metrics are printed at the end.
 Every node is stopped on every path: normal end, Ctrl-C, SIGTERM, a node failing.
 Split across hosts (``--side``, the same options otherwise on both), each host starts
-its side's nodes (core.loop.Loop.parts_on); the master side also runs the
+its side's nodes (core.loop.wiring.Loop.parts_on); the master side also runs the
 coordinator and the recorder (plan.recorder_side) and prints the summary; DDS runs
 over UDP to the ``--peer`` addresses (docs/teleop_delay.md, "Two hosts").
-``--rig`` runs the loop on the rig's drivers (core.loop.rig_position_loop: rig_clock,
+``--rig`` runs the loop on the rig's drivers (core.loop.wiring.rig_position_loop: rig_clock,
 sensor_driver, valve_driver, reference, law, scheduler) in one process with one
 sample clock, realtime (docs/rig.md); ``--fake-rig`` puts the package's plant behind a
 fake IIO tree (BAG.logs/fake_iio) and fake valve lines, in lockstep or realtime.
@@ -34,8 +34,8 @@ import time
 
 from . import plan
 from .supervise import Supervisor
-from ..core.loop import PAIR_MODES, position_loop, rig_position_loop, teleop_pair
-from ..core.position import POSITION_LAWS
+from ..core.laws.position import POSITION_LAWS
+from ..core.loop.wiring import PAIR_MODES, position_loop, rig_position_loop, teleop_pair
 
 CLOCKS = ('lockstep', 'realtime')
 
@@ -185,8 +185,8 @@ def _process_options(args):
 
 
 def _check(args):
+    from ..core.experiments.scenarios import load_scenario, read_param_yaml
     from ..core.params import ParameterError
-    from ..core.scenarios import load_scenario, read_param_yaml
     if args.rt_priority not in ('auto', 'off') and not (
             args.rt_priority.isdigit() and 1 <= int(args.rt_priority) <= 99):
         raise ParameterError(f'--rt-priority must be auto, off or 1..99, got '
@@ -202,7 +202,7 @@ def _check(args):
         raise ParameterError(f'{args.scenario} is a {sc.kind} scenario: use '
                              f'pneumatic_graph {"pair" if sc.kind == "teleop" else "loop"}')
     if sc.kind == 'teleop':
-        from ..core.teleop import OperatorIntent
+        from ..core.teleop.operator import OperatorIntent
         OperatorIntent(sc.build('operator'), args.duration or sc.duration)
     if args.loop == 'loop' and args.fake_rig and not args.rig:
         raise ParameterError('--fake-rig goes with --rig')
@@ -346,7 +346,7 @@ def main(argv=None):
 
 
 def _scenario_duration(loop):
-    from ..core.scenarios import load_scenario
+    from ..core.experiments.scenarios import load_scenario
     try:
         return load_scenario(loop.scenario).duration
     except (ValueError, OSError):

@@ -1,8 +1,8 @@
 """
-From a loop (core/loop.py) to processes: parameters, compositions, command lines.
+From a loop (core/loop/wiring.py) to processes: parameters, compositions, command lines.
 
 No rclpy and no subprocess here: :func:`run_parameters` gives the node-level
-parameters of every node of a run (those of its core.loop.Part plus what the run
+parameters of every node of a run (those of its core.loop.wiring.Part plus what the run
 derives: the clock owner waits for every other node and the recorder, the plants
 stop after the duration, the recorder records the actuator namespaces), written as
 one ROS params file keyed by fully qualified node names; :func:`processes` groups the
@@ -11,7 +11,7 @@ parts into processes by the composition:
 * ``node``: one process per node (``ros2 run pneumatic_pwm_ctrl KIND``);
 * ``actuator``: one process per actuator namespace (its plant, law, scheduler and
   what belongs to that side), shared parts (the coordinator) with the clock owner's
-  side (core.loop.Loop.side_of);
+  side (core.loop.wiring.Loop.side_of);
 * ``single``: every node of the loop in one process;
 * ``all``: the loop and the bag recorder in one process: the fastest lockstep runs
   (no message leaves the process), for simulated experiments only.
@@ -93,7 +93,7 @@ def run_parameters(loop, clock, duration, bag, startup_delay=1.0, idle_exit=3.0,
 
 def command_source(loop, part, topic):
     """Return the FQN of the part that produces ``topic`` in ``part``'s namespace ('')."""
-    from ..core.graph import FLOW, signal
+    from ..core.loop.graph import FLOW, signal
     want = signal(part.namespace, topic)
     for other in loop.parts:
         if any(signal(other.namespace, out) == want for out, _, _ in FLOW.get(other.kind, ())):

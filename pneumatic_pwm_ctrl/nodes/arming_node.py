@@ -1,5 +1,5 @@
 """
-The ROS face of core.arming for the valve-side lifecycle nodes (plant_sim, valve_driver).
+The ROS face of core.safety.arming for the valve-side lifecycle nodes (plant_sim, valve_driver).
 
 A node that is an ``rclpy.lifecycle.LifecycleNode`` (and a NodeBase) mixes in
 :class:`ArmingNode` and calls ``setup_arming(arming, latest, close_valves)``:
@@ -7,7 +7,7 @@ A node that is an ``rclpy.lifecycle.LifecycleNode`` (and a NodeBase) mixes in
 * lifecycle: the node configures itself at start (unconfigured -> inactive, every
   valve closed); ``activate`` (``ros2 lifecycle set NODE activate``, the
   lifecycle_msgs/ChangeState service ``~/change_state``) arms it when the latest
-  sensor sample passes core.arming.arm_check, and fails otherwise (the reason in the
+  sensor sample passes core.safety.arming.arm_check, and fails otherwise (the reason in the
   log and on /diagnostics); ``deactivate`` disarms.  With ``auto_arm`` the node
   arms by itself at its first plausible sample (:meth:`ArmingNode.observe_sample`)
   and goes active.
@@ -20,14 +20,14 @@ A node that is an ``rclpy.lifecycle.LifecycleNode`` (and a NodeBase) mixes in
 
 from lifecycle_msgs.msg import State
 
-from ..core.arming import ARMED
+from ..core.safety.arming import ARMED
 
 #: The shared emergency-stop topic (std_msgs/Bool, true = stop).
 ESTOP_TOPIC = '/emergency_stop'
 
 
 class ArmingNode:
-    """Mixin for LifecycleNode + NodeBase nodes holding a core.arming.Arming."""
+    """Mixin for LifecycleNode + NodeBase nodes holding a core.safety.arming.Arming."""
 
     def setup_arming(self, arming, latest, close_valves):
         """

@@ -74,7 +74,8 @@ from .sample_path import bus as sample_bus
 from .spin import run_node
 from ..bag.reader import OUTSIDE_PREFIX, SET_ASIDE_KEY
 from ..bag.writer import BagError, BagWriter
-from ..core import graph as graph_spec
+from ..core.loop import graph as graph_spec
+from ..core.topics import MESSAGES
 
 _STAMP = struct.Struct('<iI')
 META_TOPICS = ('/diagnostics', '/parameter_events')
@@ -169,13 +170,14 @@ class BagRecorder(NodeBase, Node):
         qos = data_qos(mode)
         topics = {}
         latched = set()
-        for ns in self.namespaces:
-            for name, msgtype in graph_spec.ACTUATOR_TOPICS.items():
-                topics[f'{ns}/{name}'] = (msgtype, name in graph_spec.UNSTAMPED)
-                if name in graph_spec.LATCHED:
-                    latched.add(f'{ns}/{name}')
-        topics['/clock'] = (graph_spec.CLOCK, False)
-        topics['/diagnostics'] = (graph_spec.DIAG, False)
+        for m in MESSAGES.values():     # core/topics.py: what is recorded, and how
+            if not m.recorded:
+                continue
+            for name in ([f'{ns}/{m.name}' for ns in self.namespaces] if m.actuator
+                         else [m.name]):
+                topics[name] = (m.type, m.stamp == 'none')
+                if m.stamp == 'latched':
+                    latched.add(name)
         topics['/parameter_events'] = (graph_spec.PEV, False)
         self.counts = {}            # per topic: messages seen by the callbacks (stamping)
         self.queued = {}            # per topic: entries the writer took (COUNTS_KEY)

@@ -15,7 +15,7 @@ import re
 import time
 
 from .sample_path import bus as sample_bus
-from ..core.validation import check_duty, check_valves, finite  # noqa: F401 (re-export)
+from ..core.safety.validation import check_duty, check_valves, finite  # noqa: F401 (re-export)
 
 NS_PER_S = 1_000_000_000
 
@@ -388,7 +388,7 @@ class NodeBase:
                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def checked_stamp(self, gate, stamp):
-        """Return a header stamp's ns if ``gate`` (core.safety.StampGate) takes it, else None."""
+        """Return a stamp's ns if ``gate`` (core.safety.guard.StampGate) takes it, else None."""
         t_ns = stamp_to_ns(stamp)
         reason = gate.check(t_ns) if gate.lockstep else gate.check(t_ns, self.wall_ns())
         if reason:
@@ -404,7 +404,7 @@ class NodeBase:
 
 class LockstepSlices:
     """
-    A lockstep port's ``should_yield`` / ``defer`` (core/lockstep.py) for a node.
+    A lockstep port's ``should_yield`` / ``defer`` (core/loop/lockstep.py) for a node.
 
     In one process a lockstep run is one chain of calls; every LOCKSTEP_SLICE s of it
     the protocol hands its next sample to SamplePath.defer, so what else waits

@@ -4,7 +4,7 @@ What the position and force controller nodes share: inputs, outputs and safety.
 :class:`ControllerNode` owns the checked inputs (nodes/inputs.py), the duty_cycle
 and controller_state publishers, and the safety layer around the law's step:
 
-- soft position limits (core.safety.SoftLimit) -> fault ``soft_limit``: duty M1
+- soft position limits (core.safety.guard.SoftLimit) -> fault ``soft_limit``: duty M1
   latched until ``~/clear_fault`` (std_srvs/srv/Trigger) releases it, or the bounded
   return drive until the piston is back inside (``safety.soft_limit_recovery``;
   ``auto`` returns when ``simulated_plant``, as pneumatic_graph sets it, and holds on
@@ -18,13 +18,13 @@ and controller_state publishers, and the safety layer around the law's step:
   node feeding it went silent) -> the law tracks :meth:`ControllerNode.hold_reference`
   (the position law: the measured position at that sample), fault
   ``reference_hold``; after ``safety.reference_hold`` s -> duty M1, fault
-  ``no_reference``; a fresh reference ends both (core.safety.ReferenceWatchdog).
+  ``no_reference``; a fresh reference ends both (core.safety.guard.ReferenceWatchdog).
   A run that ended as planned (``run_ended``) never trips it.
 
 After any fault the law restarts from fresh state (filters, integrators) on the
 next good sample: a law that missed samples holds stale derivatives.
 controller_state carries every sample's safe-state cause in its last field
-``fault`` (core.safety.FAULT_CODES: 0 the law ran, 1 soft_limit, 2
+``fault`` (core.safety.guard.FAULT_CODES: 0 the law ran, 1 soft_limit, 2
 law_output_invalid, 3 no_sensor_data, 4 no_reference, 5 reference_hold), also while
 a fault holds, so a bag tells
 how long the run spent in a safe state (analysis/summary.py).
@@ -37,12 +37,13 @@ from rclpy.node import Node
 from .common import data_qos, NodeBase, SampleTime, unchecked
 from .inputs import ActuatorInputs
 from .params import NodeParams
-from ..core.assembly import ControllerBlock
-from ..core.safety import FAULT_CODES, ReferenceWatchdog, SAFE_DUTY, SAFE_OUTPUT
-from ..core.validation import Watchdog
+from ..core.loop.assembly import ControllerBlock
+from ..core.safety.guard import FAULT_CODES, ReferenceWatchdog, SAFE_DUTY, SAFE_OUTPUT
+from ..core.safety.validation import Watchdog
+from ..core.topics import CONTROLLER_STATE_LABELS, layout_label, MODE_NAMES
 
-DUTY_LABEL = 'mode:M1,M2,M3,M4,M5,M6,M7,M8,M9'
-STATE_LABEL = 'state:u,s,f,b6,b7,profile,fault'
+DUTY_LABEL = layout_label('duty_cycle')
+STATE_LABEL = layout_label('controller_state')
 
 
 def multiarray(label, size, cls):
@@ -55,7 +56,7 @@ def multiarray(label, size, cls):
 
 class ControllerNode(NodeBase, Node):
     """
-    A controller node around a core.assembly.ControllerBlock; subclasses name the law.
+    A controller node around a core.loop.assembly.ControllerBlock; subclasses name the law.
 
     ``node_kwargs`` go to rclpy's Node (e.g. ``parameter_overrides`` in tests).
     """
@@ -86,10 +87,11 @@ class ControllerNode(NodeBase, Node):
         qos = data_qos(mode)
         self.pub_duty = self.sample_publisher(Float64MultiArray, 'duty_cycle', qos)
         self.pub_state = self.sample_publisher(Float64MultiArray, 'controller_state', qos)
-        self.m_duty = multiarray(DUTY_LABEL, 9, Float64MultiArray)
-        self.m_safe = multiarray(DUTY_LABEL, 9, Float64MultiArray)
+        self.m_duty = multiarray(DUTY_LABEL, len(MODE_NAMES), Float64MultiArray)
+        self.m_safe = multiarray(DUTY_LABEL, len(MODE_NAMES), Float64MultiArray)
         self.m_safe.data = list(SAFE_DUTY)
-        self.m_state = multiarray(STATE_LABEL, 7, Float64MultiArray)
+        self.m_state = multiarray(STATE_LABEL, len(CONTROLLER_STATE_LABELS),
+                                  Float64MultiArray)
         self.publish_state = self.p['publish_state']
         self.counters.update(safe_samples=0, law_resets=0, reference_holds=0)
         self.watch_run_end()
@@ -107,7 +109,7 @@ class ControllerNode(NodeBase, Node):
 
     # --- subclass hooks --------------------------------------------------------------
     def law_name(self):
-        """Return the law's name for core.assembly.ControllerBlock."""
+        """Return the law's name for core.loop.assembly.ControllerBlock."""
         raise NotImplementedError
 
     def hold_reference(self, meas):
@@ -147,8 +149,8 @@ class ControllerNode(NodeBase, Node):
 
     def _publish_state(self, out, fault):
         if self.publish_state:
-            self.m_state.data = [out.u, out.s, out.f, out.b6, out.b7, float(out.profile),
-                                 float(FAULT_CODES[fault])]
+            # core/topics.py: the law's outputs after duty (LAW_STATE_FIELDS), then fault
+            self.m_state.data = [*map(float, out[1:]), float(FAULT_CODES[fault])]
             self.pub_state.publish(self.m_state)
 
     def _reference(self, t, meas):

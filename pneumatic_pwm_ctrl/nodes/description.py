@@ -1,5 +1,5 @@
 """
-Publish an actuator's robot description (core/description.py) as robot_state_publisher does.
+Publish an actuator's robot description (core/plant/description.py) as robot_state_publisher does.
 
 ``<ns>/robot_description`` (std_msgs/String, transient local, depth 1): a subscriber
 that comes later (RViz, Foxglove, robot_state_publisher, the recorder) still gets it.
@@ -27,6 +27,6 @@ class DescriptionPublisher:
 
     def publish(self, rig):
         """Publish the description of ``rig`` (core.params.RigParams)."""
-        from ..core.description import urdf
+        from ..core.plant.description import urdf
         self.msg.data = urdf(rig, self.node.get_namespace())
         self.pub.publish(self.msg)

@@ -1,5 +1,5 @@
 """
-force_controller: the master's force switching law, 3 or 7 modes (core.force).
+force_controller: the master's force switching law, 3 or 7 modes (core.laws.force).
 
 Inputs: joint_states, pressure_p, pressure_n, load_cell and force_reference (tau_d
 in wrench.force.x), all stamped t_k; output: duty_cycle (one mode per sample) and
@@ -12,7 +12,7 @@ nodes/controller_base.py.
 from .controller_base import ControllerNode
 from .inputs import parse_force
 from .spin import run_node
-from ..core.laws import force_law_name
+from ..core.laws.registry import force_law_name
 
 
 class ForceControllerNode(ControllerNode):

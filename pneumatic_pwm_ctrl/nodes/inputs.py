@@ -3,8 +3,8 @@ Sensor and reference inputs of a controller node, checked and aligned by sample.
 
 :class:`ActuatorInputs` subscribes joint_states, pressure_p, pressure_n and
 load_cell (plus the node's reference topic).  Every message passes its content
-check (lengths, finite, :class:`~pneumatic_pwm_ctrl.core.safety.SensorBounds`) and
-its stamp check (:class:`~pneumatic_pwm_ctrl.core.safety.StampGate`) or is
+check (lengths, finite, :class:`~pneumatic_pwm_ctrl.core.safety.guard.SensorBounds`) and
+its stamp check (:class:`~pneumatic_pwm_ctrl.core.safety.guard.StampGate`) or is
 rejected; the latest accepted value of each input is kept with its stamp.
 
 Lockstep: ``on_sample(k_ns)`` runs once every input carries the same new stamp t_k
@@ -19,17 +19,17 @@ ends the settling at once.
 Realtime: the law runs on every joint_states whose other sensor inputs are at most
 ``safety.max_input_age`` older (and once a reference was received); otherwise the
 sample is counted incomplete.  The node's watchdog
-(:class:`~pneumatic_pwm_ctrl.core.validation.Watchdog`) is fed only by complete
+(:class:`~pneumatic_pwm_ctrl.core.safety.validation.Watchdog`) is fed only by complete
 samples.  The reference's own age (``ref_stamp``) is the controller's reference
-watchdog's (core.safety.ReferenceWatchdog): a silent link is not a sensor fault.
+watchdog's (core.safety.guard.ReferenceWatchdog): a silent link is not a sensor fault.
 """
 
 import time
 
 from .common import finite, stamp_to_ns
 from .sample_path import bus as sample_bus
-from ..core.measurement import Measurement
-from ..core.safety import SensorBounds, StampGate
+from ..core.plant.measurement import Measurement
+from ..core.safety.guard import SensorBounds, StampGate
 
 JS, PP, PN, LC, REF = range(5)
 NAMES = ('joint_states', 'pressure_p', 'pressure_n', 'load_cell', 'reference')

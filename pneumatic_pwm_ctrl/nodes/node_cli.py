@@ -55,7 +55,7 @@ def _docs_dir():
 def help_epilog(kind):
     """Return the --help epilog of node kind ``kind``: its parameter table and the docs."""
     from . import param_table
-    from ..core import graph
+    from ..core.loop import graph
     docs = _docs_dir()
     text = ''
     if kind in graph.NODES:
@@ -76,7 +76,7 @@ def parse_cli(prog, description, argv=None, kind=None, positional=None):
     Handle --help, the process options, and check the ROS arguments.
 
     Return (argv for rclpy.init, options).  ``kind`` (default ``prog``) names the node
-    in core.graph.NODES whose parameters --help lists.  A params file that is missing
+    in core.loop.graph.NODES whose parameters --help lists.  A params file that is missing
     or not YAML, or a malformed ``-p``, ends the process here with one line and
     status 2 (rcl would raise with a C-source trailer).
     """
@@ -107,7 +107,7 @@ def parse_cli(prog, description, argv=None, kind=None, positional=None):
 def warn_unknown_overrides(node, argv, kind):
     """Log one warning per parameter override of argv that matches no declared parameter."""
     from .ros_args import override_sources, unknown_overrides
-    from ..core import graph
+    from ..core.loop import graph
     overrides = getattr(node, '_parameter_overrides', None)  # rclpy keeps unused ones here
     if not overrides:
         return []

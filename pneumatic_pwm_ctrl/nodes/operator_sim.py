@@ -1,5 +1,5 @@
 """
-operator_sim: the simulated hand on the master (core.teleop.HandImpedance).
+operator_sim: the simulated hand on the master (core.teleop.operator.HandImpedance).
 
 On each master joint_states (t_k) it computes the hand force from the measured
 position and the velocity field, F_h = k_h (x_i - y_m) + b_h (x_i' - y_m'), toward
@@ -13,9 +13,9 @@ from rclpy.node import Node
 from .common import data_qos, NodeBase, SampleTime, unchecked
 from .params import NodeParams
 from .spin import run_node
-from ..core.assembly import OperatorBlock
-from ..core.measurement import Measurement
-from ..core.safety import SensorBounds, StampGate
+from ..core.loop.assembly import OperatorBlock
+from ..core.plant.measurement import Measurement
+from ..core.safety.guard import SensorBounds, StampGate
 
 
 def _operator_overrides(scenario):

@@ -1,7 +1,7 @@
 """
 One node's parameters as rows: its ``--help`` and docs/GRAPH.md print them.
 
-The rows come from core/graph.py (COMMON, the node's own parameters) and the
+The rows come from core/loop/graph.py (COMMON, the node's own parameters) and the
 core ParamSet groups (spec.group_params: unit, range, source), followed by the
 parameters every rclpy node has, so a row exists for every name of
 spec.node_param_names.  No rclpy import here.
@@ -10,7 +10,7 @@ spec.node_param_names.  No rclpy import here.
 from collections import namedtuple
 import textwrap
 
-from ..core import graph as spec
+from ..core.loop import graph as spec
 
 #: name, default, unit ('' if none), constraint text ('[lo, hi]', 'a | b' or ''),
 #: read_only, description (with the source of a group field in parentheses).

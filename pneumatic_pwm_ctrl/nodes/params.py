@@ -1,5 +1,5 @@
 """
-ROS parameters generated from the core ParamSet classes and from core/graph.py.
+ROS parameters generated from the core ParamSet classes and from core/loop/graph.py.
 
 ``declare_param_set(node, PlantParams, 'plant', defaults)`` declares ``plant.load_mass``
 etc. with a ParameterDescriptor built from the field metadata (description with
@@ -18,9 +18,9 @@ import math
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 
-from ..core import graph
+from ..core.experiments.scenarios import load_scenario
+from ..core.loop import graph
 from ..core.params import check_groups, GROUPS, ParameterError
-from ..core.scenarios import load_scenario
 
 
 def _float_range(lo, hi):

@@ -1,11 +1,11 @@
 """
-plant_sim: one simulated actuator (core.assembly.PlantBlock) as a ROS node.
+plant_sim: one simulated actuator (core.loop.assembly.PlantBlock) as a ROS node.
 
 Publishes pressure_p, pressure_n, load_cell and then joint_states each sample;
 takes valve_command (U1..U4) and external_force (N along +y).
 
 Lockstep (clock_mode lockstep, every node use_sim_time): the protocol of
-core/lockstep.py (the clock owner, ``clock_owner: true``, publishes /clock and
+core/loop/lockstep.py (the clock owner, ``clock_owner: true``, publishes /clock and
 advances it when every plant in ``lockstep_peers`` stepped); this node is its port.
 Before sample 0 the owner (and a realtime plant) waits for the graph
 (nodes/startup.py: ``wait_for_nodes``, ``wait_for_recorder``, ``startup_delay``).
@@ -15,17 +15,17 @@ owner's /clock, once seen, has left the graph for OWNER_GONE_AFTER s: a split pa
 slave side whose master side died ends instead of waiting for ever.
 
 Realtime: a wall timer at the sample rate steps the plant with the latest valve
-command and force (core/realtime.py: late and skipped ticks, sensor-to-valve
+command and force (core/loop/realtime.py: late and skipped ticks, sensor-to-valve
 latency).  Watchdog: no valid valve_command for ``safety.valve_timeout`` -> the
 plant's valves close (0000), fault ``no_valve_command``, until the next valid
-command.  external_force must carry a fresh stamp (core.safety.StampGate) and a
+command.  external_force must carry a fresh stamp (core.safety.guard.StampGate) and a
 plausible force (``safety.max_force``).  Reported on /diagnostics: late ticks,
 skipped ticks, missed samples (no fresh valve_command since the previous tick), the
 sensor-to-valve latency and the applied valves (``valves``).
 
-Arming (core/arming.py, nodes/arming_node.py), as on the rig: a lifecycle node that
+Arming (core/safety/arming.py, nodes/arming_node.py), as on the rig: a lifecycle node that
 starts inactive with its valves closed; every valve command passes
-core.arming.Arming.gate, so only an armed plant opens a valve.  ``auto_arm`` (default
+core.safety.arming.Arming.gate, so only an armed plant opens a valve.  ``auto_arm`` (default
 true) arms it at its first plausible sample (t = 0 in lockstep, before the valve
 command of sample 0 is applied, so a lockstep run is unchanged); ``~/emergency_stop``
 or ``/emergency_stop`` latches 0000 until ``~/clear_emergency_stop``, then
@@ -45,12 +45,12 @@ from .description import DescriptionPublisher
 from .params import NodeParams
 from .spin import run_node
 from .startup import StartupGate
-from ..core.arming import Arming
-from ..core.assembly import PlantBlock
-from ..core.lockstep import LockstepPlant
-from ..core.plant import warm_up
-from ..core.realtime import LatencyMeter, RealtimeClock
-from ..core.safety import CLOSED_VALVES, protocol_sample, SensorBounds, StampGate
+from ..core.loop.assembly import PlantBlock
+from ..core.loop.lockstep import LockstepPlant
+from ..core.loop.realtime import LatencyMeter, RealtimeClock
+from ..core.plant.cylinder import warm_up
+from ..core.safety.arming import Arming
+from ..core.safety.guard import CLOSED_VALVES, protocol_sample, SensorBounds, StampGate
 
 #: Lockstep: no valve_command of the current sample for this long (s) -> lockstep_stalled.
 STALL_AFTER = 5.0
@@ -202,7 +202,7 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         """Return the plant's sample index (its time is k T_s)."""
         return self.protocol.k if self.lockstep else self._k
 
-    # --- the lockstep port (core.lockstep.LockstepPlant calls these) ------------------
+    # --- the lockstep port (core.loop.lockstep.LockstepPlant calls these) ------------------
     def step(self, k, valves, f_ext):
         """Command the valves of sample k (M1 unless armed) and integrate to t_{k+1}."""
         self.applied = self.block.apply(k * self.dt, (k + 1) * self.dt, valves, f_ext)

@@ -5,7 +5,7 @@ Inputs: joint_states, pressure_p, pressure_n, load_cell and reference (all stamp
 t_k); output: duty_cycle (d_1..d_9) and controller_state [u, s, f, b6, b7, profile].
 Lockstep: computes once all inputs of sample k are in; realtime: on every
 joint_states with the latest other inputs.  Gains (mbc.*, sc.*, rig.*, model.*)
-change live without resetting the law's state (core.assembly.ControllerBlock).  MBC9
+change live without resetting the law's state (core.loop.assembly.ControllerBlock).  MBC9
 (9-mode stiffness holding) takes its pressure-sum set point from
 ``stiffness.pressure_sum`` or the topic ``stiffness_setpoint`` (sensor_msgs/FluidPressure,
 Pa; other laws reject it).

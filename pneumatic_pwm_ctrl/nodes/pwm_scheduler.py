@@ -1,5 +1,5 @@
 """
-pwm_scheduler: duty-cycle vector -> valve states U1..U4 per slot (core.pwm).
+pwm_scheduler: duty-cycle vector -> valve states U1..U4 per slot (core.pwm.scheduler).
 
 One valve_command per duty_cycle received (one per sample); a duty vector that is
 not 9 finite values in [0, 1] summing to 1 (1e-9) is rejected and not forwarded.
@@ -19,12 +19,13 @@ from .common import check_duty, data_qos, NodeBase
 from .controller_base import multiarray
 from .params import NodeParams
 from .spin import run_node
-from ..core.assembly import SchedulerBlock
-from ..core.modes import is_forbidden
-from ..core.safety import CLOSED_VALVES
-from ..core.validation import Watchdog
+from ..core.loop.assembly import SchedulerBlock
+from ..core.pwm.modes import is_forbidden
+from ..core.safety.guard import CLOSED_VALVES
+from ..core.safety.validation import Watchdog
+from ..core.topics import layout_label, VALVE_NAMES
 
-VALVE_LABEL = 'valve:U1,U2,U3,U4'
+VALVE_LABEL = layout_label('valve_command')
 
 
 class PwmSchedulerNode(NodeBase, Node):
@@ -43,8 +44,8 @@ class PwmSchedulerNode(NodeBase, Node):
         self.dt = self.p.groups['sampling'].period
         qos = data_qos(mode)
         self.pub = self.sample_publisher(UInt8MultiArray, 'valve_command', qos)
-        self.msg = multiarray(VALVE_LABEL, 4, UInt8MultiArray)
-        self.m_closed = multiarray(VALVE_LABEL, 4, UInt8MultiArray)
+        self.msg = multiarray(VALVE_LABEL, len(VALVE_NAMES), UInt8MultiArray)
+        self.m_closed = multiarray(VALVE_LABEL, len(VALVE_NAMES), UInt8MultiArray)
         self.m_closed.data = list(CLOSED_VALVES)
         self.guard = CommandSourceGuard(self, 'duty_cycle', self.p['command_source'])
         self.guard.subscription = self.sample_subscription(

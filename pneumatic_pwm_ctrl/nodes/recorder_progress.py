@@ -1,5 +1,5 @@
 """
-A lockstep plant keeps a bag recorder in another process with it (core/lockstep.py).
+A lockstep plant keeps a bag recorder in another process with it (core/loop/lockstep.py).
 
 In one process the lockstep chain runs at function-call speed, faster than DDS brings
 its messages to a recorder in its own process; a reader that falls a whole history
@@ -7,7 +7,7 @@ its messages to a recorder in its own process; a reader that falls a whole histo
 messages still in flight takes them along.  So the recorder reports on
 ``<recorder>/progress`` (rosgraph_msgs/Clock) the sample up to which every recorded
 sample topic has delivered, and each lockstep plant of the run treats it as an
-*observer* of core.lockstep.LockstepPlant: the clock owner publishes no /clock more
+*observer* of core.loop.lockstep.LockstepPlant: the clock owner publishes no /clock more
 than ``WINDOW`` samples ahead of it, and no plant finishes before it took the last
 sample.  A recorder in the plant's own process gets its messages by hand-over into its
 queue and needs none of this.  If the recorder reports nothing for ``STALL_AFTER`` s

@@ -1,5 +1,5 @@
 """
-reference_generator: y_d and its derivatives for each sample (core.references).
+reference_generator: y_d and its derivatives for each sample (core.experiments.references).
 
 Publishes ``reference`` (JointTrajectory, one point: positions [y_d], velocities
 [y_d'], accelerations [y_d''], effort [y_d''']) stamped like every joint_states it
@@ -15,8 +15,8 @@ from rclpy.node import Node
 from .common import data_qos, NodeBase, SampleTime, unchecked
 from .params import NodeParams
 from .spin import run_node
-from ..core.assembly import ReferenceBlock
-from ..core.safety import SensorBounds, StampGate
+from ..core.loop.assembly import ReferenceBlock
+from ..core.safety.guard import SensorBounds, StampGate
 
 
 class ReferenceGenerator(NodeBase, Node):

@@ -2,7 +2,7 @@
 rig_clock: the one sample clock of the composed rig stack (docs/rig.md).
 
 Hosted in one process with sensor_driver (``sample_clock: external``) and
-valve_driver (``output_clock: external``) of its namespace (core.loop.rig_position_loop;
+valve_driver (``output_clock: external``) of its namespace (core.loop.wiring.rig_position_loop;
 node_container calls :meth:`RigClock.attach` with its sibling nodes).  Each sample k
 it releases the valve command the loop computed from sample k - 1 to the lines,
 then samples every sensor at t_k (``SensorDriver.sample_once``) and hands the
@@ -14,7 +14,7 @@ sample to the valve driver's arming: sensing and valve output on one clock.
   of its measurement into a fake IIO tree at ``sensors.sysfs_root`` (created by this
   node, before sensor_driver opens it) and reads the valve lines
   (``gpio_backend: external``).  In lockstep the node is the clock owner of
-  core/lockstep.py (it publishes /clock and steps the plant when the valve command of
+  core/loop/lockstep.py (it publishes /clock and steps the plant when the valve command of
   the sample is in, as plant_sim does), so the loop runs sample by sample.
 
 Lockstep needs ``fake_rig`` (a real rig runs on the wall clock).  Like plant_sim it
@@ -31,7 +31,7 @@ from .common import data_qos, LockstepSlices, NodeBase, SampleTime, set_stamp, u
 from .params import NodeParams
 from .spin import run_node
 from .startup import StartupGate
-from ..core.lockstep import LockstepPlant
+from ..core.loop.lockstep import LockstepPlant
 
 
 class RigClock(LockstepSlices, NodeBase, Node):
@@ -59,7 +59,7 @@ class RigClock(LockstepSlices, NodeBase, Node):
         self.n_total = int(round(duration / self.dt)) if duration > 0 else None
         self.fake = None
         if self.p['fake_rig']:
-            from ..core.plant import warm_up
+            from ..core.plant.cylinder import warm_up
             from ..hardware.fake_rig import FakeRig
             warm_up()
             self.fake = FakeRig(g, g['sensors'].sysfs_root, self.p['seed'],
@@ -149,7 +149,7 @@ class RigClock(LockstepSlices, NodeBase, Node):
         if self.n_total is not None and self._k >= self.n_total:
             self.finish()
 
-    # --- the lockstep port (core.lockstep.LockstepPlant calls these; fake rig) --------
+    # --- the lockstep port (core.loop.lockstep.LockstepPlant calls these; fake rig) --------
     def step(self, k, valves, f_ext):
         """Release the command of sample k to the lines and integrate to t_{k+1}."""
         self.valves.logic.release(valves)

@@ -26,7 +26,7 @@ node refuses to start with one line (exit status 2).
 
 Lifecycle (rclpy.lifecycle.LifecycleNode): the node configures itself at start and is
 inactive: it samples and checks but publishes nothing.  It activates (publishes)
-only from a sample that passed its fault rules and core.arming.arm_check (supply
+only from a sample that passed its fault rules and core.safety.arming.arm_check (supply
 pressure present in a chamber, position inside the stroke): by itself at the first
 such sample with ``auto_arm`` (default), or on ``ros2 lifecycle set NODE
 activate``, which fails while the latest sample is not plausible (the reason in
@@ -41,9 +41,9 @@ from .common import data_qos, NodeBase, SampleTime, set_stamp, stamp_to_ns, unch
 from .description import DescriptionPublisher
 from .params import NodeParams
 from .spin import run_node
-from ..core.arming import Arming
-from ..core.assembly import model_rig
-from ..core.safety import protocol_sample
+from ..core.loop.assembly import model_rig
+from ..core.safety.arming import Arming
+from ..core.safety.guard import protocol_sample
 from ..hardware.sensors import open_reader, SensorFrontEnd
 
 
@@ -114,7 +114,7 @@ class SensorDriver(NodeBase, LifecycleNode):
         rig_clock) gets each plausible sample before it goes out.  A faulty sample publishes
         nothing and raises its ERROR; the next plausible one clears it.  While the
         node is inactive nothing is published (``last_good`` still holds the sample);
-        with ``auto_arm`` the first sample that passes core.arming.arm_check
+        with ``auto_arm`` the first sample that passes core.safety.arming.arm_check
         activates it and is published.
         """
         front = self.front

@@ -4,11 +4,11 @@ teleop_coordinator: the force-position coupling of the pair across the master-sl
 Subscribes master/joint_states and slave/load_cell, publishes slave/reference (the
 master's measured position with filtered derivatives) and master/force_reference
 (the force the environment exerts on the slave), through the link of
-core.link.TeleopLink: the ``teleop`` group's one-way delay, jitter and loss on the
+core.teleop.link.TeleopLink: the ``teleop`` group's one-way delay, jitter and loss on the
 run's clock, and the optional time-domain passivity controller (teleop.passivity).
 
 Lockstep: both outputs of sample k come from one link step with both inputs of
-sample k (core.assembly.CoordinatorBlock, as the offline runner), so the node waits
+sample k (core.loop.assembly.CoordinatorBlock, as the offline runner), so the node waits
 for master/joint_states and slave/load_cell of the same stamp.  Realtime: the two
 sides' samples do not arrive together, and each output is made once per sample of
 the stream it carries: each master sample is sent into the link and makes the
@@ -26,9 +26,9 @@ from rclpy.node import Node
 from .common import data_qos, NodeBase, SampleTime, set_stamp, unchecked
 from .params import NodeParams
 from .spin import run_node
-from ..core.assembly import CoordinatorBlock
-from ..core.measurement import Measurement
-from ..core.safety import SensorBounds, StampGate
+from ..core.loop.assembly import CoordinatorBlock
+from ..core.plant.measurement import Measurement
+from ..core.safety.guard import SensorBounds, StampGate
 
 
 class TeleopCoordinator(NodeBase, Node):

@@ -12,15 +12,15 @@ with a one-line message and exit status 1.  The logic (validation, polarity,
 line mapping, watchdog, arming) is :class:`ValveLogic`, below the GPIO calls, with an
 injectable line setter so it is tested on any machine.
 
-Arming (core/arming.py, nodes/arming_node.py): a lifecycle node that starts
+Arming (core/safety/arming.py, nodes/arming_node.py): a lifecycle node that starts
 inactive with every valve closed; a valid command reaches the lines only while
 armed.  ``ros2 lifecycle set /actuator/valve_driver activate`` arms it if the latest
 sensor sample (joint_states, pressure_p, pressure_n, at most SAMPLE_MAX_AGE old)
-passes core.arming.arm_check (``auto_arm``: by itself at the first plausible one);
+passes core.safety.arming.arm_check (``auto_arm``: by itself at the first plausible one);
 ``~/emergency_stop`` or true on ``/emergency_stop`` latches 0000 until
 ``~/clear_emergency_stop``.
 
-``output_clock: external`` (the composed rig stack, core.loop.rig_position_loop): a
+``output_clock: external`` (the composed rig stack, core.loop.wiring.rig_position_loop): a
 valid command is held and written to the lines only when the process's sample clock
 calls :meth:`ValveLogic.release`, which also hands the driver the sensor samples
 (no sensor subscriptions then).  ``gpio_backend: external`` drives no GPIO: the
@@ -44,7 +44,7 @@ class ValveLogic:
     Validation, polarity, line mapping and watchdog of the valve driver.
 
     ``setter(levels)`` receives {line offset: physical level 0/1}.  ``clock`` gives
-    seconds (monotonic).  ``arming`` (core.arming.Arming or None) gates every write:
+    seconds (monotonic).  ``arming`` (core.safety.arming.Arming or None) gates every write:
     M1 unless armed.  Counters: commands, rejected, watchdog_trips, switches.
     ``command`` writes at once; ``hold`` keeps a valid command for ``release`` (one
     sample clock for sensing and valve output).
@@ -202,7 +202,7 @@ def make_node(**node_kwargs):
     from .arming_node import ArmingNode
     from .common import data_qos, NodeBase
     from .params import NodeParams
-    from ..core.arming import Arming
+    from ..core.safety.arming import Arming
 
     class ValveDriver(ArmingNode, NodeBase, LifecycleNode):
         """The valve_driver node."""
@@ -267,7 +267,7 @@ def make_node(**node_kwargs):
             s = self.sensors
             if s.p_p is None or s.p_n is None or len(msg.position) != 1:
                 return
-            from ..core.measurement import Measurement
+            from ..core.plant.measurement import Measurement
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             self.take_sample(Measurement(t, msg.position[0], s.p_p, s.p_n, 0.0, 0.0, 0.0))
 

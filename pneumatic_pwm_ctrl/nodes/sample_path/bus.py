@@ -29,7 +29,7 @@ during its callback (the publisher refills the same object next sample); keeping
 takes a snapshot (bag/codecs.py).  A callback may publish in turn (the chain of a sample
 runs as nested calls, at most ``MAX_DEPTH`` deep) and a node may be re-entered: a plant
 receives its valve command while it publishes its sensors; the lockstep protocol runs
-its own next sample as a continuation, not as a nested call (core/lockstep.py).
+its own next sample as a continuation, not as a nested call (core/loop/lockstep.py).
 Latched topics (transient local, depth 1: the recorder's ready flag) keep their last
 message for a local subscription that comes later, and always go to DDS too, for a
 subscriber in another process that DDS matches later.
