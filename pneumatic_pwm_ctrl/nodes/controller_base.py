@@ -37,7 +37,6 @@ from rclpy.node import Node
 from .common import data_qos, NodeBase, SampleTime, unchecked
 from .inputs import ActuatorInputs
 from .params import NodeParams
-from ..core.loop.assembly import ControllerBlock
 from ..core.safety.guard import FAULT_CODES, ReferenceWatchdog, SAFE_DUTY, SAFE_OUTPUT
 from ..core.safety.validation import Watchdog
 from ..core.topics import CONTROLLER_STATE_LABELS, layout_label, MODE_NAMES
@@ -56,7 +55,7 @@ def multiarray(label, size, cls):
 
 class ControllerNode(NodeBase, Node):
     """
-    A controller node around a core.loop.assembly.ControllerBlock; subclasses name the law.
+    A controller node around the ControllerBlock core.loop.assembly.build makes of it.
 
     ``node_kwargs`` go to rclpy's Node (e.g. ``parameter_overrides`` in tests).
     """
@@ -76,7 +75,7 @@ class ControllerNode(NodeBase, Node):
         self.dt = g['sampling'].period
         self.clock = SampleTime(self.dt, self.lockstep)
         safety = g['safety']
-        self.block = ControllerBlock(g, self.law_name(), self.p['simulated_plant'])
+        self.block = self.p.block()
         self.soft_limit = self.block.soft_limit
         self.guard = self.block.guard
         self.watchdog = Watchdog(safety.sensor_timeout)
@@ -109,8 +108,8 @@ class ControllerNode(NodeBase, Node):
 
     # --- subclass hooks --------------------------------------------------------------
     def law_name(self):
-        """Return the law's name for core.loop.assembly.ControllerBlock."""
-        raise NotImplementedError
+        """Return the law's name (MBC7, FORCE3, ...), as core.loop.assembly.build chose it."""
+        return self.block.law_name
 
     def hold_reference(self, meas):
         """Return what the law tracks while the reference is silent (meas: Measurement)."""

@@ -12,7 +12,6 @@ nodes/controller_base.py.
 from .controller_base import ControllerNode
 from .inputs import parse_force
 from .spin import run_node
-from ..core.laws.registry import force_law_name
 
 
 class ForceControllerNode(ControllerNode):
@@ -22,10 +21,6 @@ class ForceControllerNode(ControllerNode):
         from geometry_msgs.msg import WrenchStamped
         super().__init__('force_controller', WrenchStamped, 'force_reference', parse_force,
                          **node_kwargs)
-
-    def law_name(self):
-        """Return FORCE3 or FORCE7 from the ``modes`` parameter."""
-        return force_law_name(self.p['modes'])
 
     def hold_reference(self, meas):
         """

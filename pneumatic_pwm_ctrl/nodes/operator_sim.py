@@ -13,7 +13,6 @@ from rclpy.node import Node
 from .common import data_qos, NodeBase, SampleTime, unchecked
 from .params import NodeParams
 from .spin import run_node
-from ..core.loop.assembly import OperatorBlock
 from ..core.plant.measurement import Measurement
 from ..core.safety.guard import SensorBounds, StampGate
 
@@ -33,7 +32,7 @@ class OperatorSim(NodeBase, Node):
         self.p = NodeParams(self, 'operator_sim', overrides=_operator_overrides)
         mode = self.p['clock_mode']
         self.clock = SampleTime(self.p.groups['sampling'].period, mode == 'lockstep')
-        self.block = OperatorBlock(self.p.groups, self.p['duration'])
+        self.block = self.p.block()
         self.p.on_change = self.block.set_params
         safety = self.p.groups['safety']
         self.bounds = SensorBounds(safety)

@@ -20,6 +20,8 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 
 from ..core.experiments.scenarios import load_scenario
 from ..core.loop import graph
+from ..core.loop.assembly import build
+from ..core.loop.wiring import Part
 from ..core.params import check_groups, GROUPS, ParameterError
 
 
@@ -121,6 +123,20 @@ class NodeParams:
     def __getitem__(self, name):
         """Return a node-level parameter value."""
         return self.values[name]
+
+    def block(self, **kwargs):
+        """
+        Return this node's block, made as the offline runner makes it (core.loop.assembly.build).
+
+        The part is the node's kind and namespace with its node-level parameters (a
+        core.loop.wiring Part's params are these ROS parameters), its groups are the
+        node's declared ones and its scenario the ``scenario`` parameter's, so the node
+        and an offline run hold the same object from one mapping; ``kwargs`` go to build
+        (a plant's ``arming``).
+        """
+        part = Part(self.kind, self.node.get_namespace(),
+                    {name: self.values[name] for name in self._spec_params})
+        return build(part, self.groups, self.scenario, **kwargs)
 
     @property
     def lockstep(self):

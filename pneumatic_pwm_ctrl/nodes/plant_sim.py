@@ -45,7 +45,6 @@ from .description import DescriptionPublisher
 from .params import NodeParams
 from .spin import run_node
 from .startup import StartupGate
-from ..core.loop.assembly import PlantBlock
 from ..core.loop.lockstep import LockstepPlant
 from ..core.loop.realtime import LatencyMeter, RealtimeClock
 from ..core.plant.cylinder import warm_up
@@ -78,9 +77,7 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         scenario = self.p.scenario
         warm_up()
         arming = Arming(g['rig'], g['arming'], self.p['auto_arm'])
-        self.block = PlantBlock(g, self.p['seed'],
-                                scenario.disturbance if scenario is not None else None,
-                                arming=arming, observe_arming=False)
+        self.block = self.p.block(arming=arming)
         self.plant = self.block.plant
         duration = self.p['duration']
         if duration <= 0 and scenario is not None:

@@ -30,10 +30,6 @@ class PositionController(ControllerNode):
                          parse_trajectory, **node_kwargs)
         self.create_subscription(FluidPressure, 'stiffness_setpoint', self._on_setpoint, 10)
 
-    def law_name(self):
-        """Return the ``law`` parameter."""
-        return self.p['law']
-
     def hold_reference(self, meas):
         """Return the hold of a silent reference: the measured position, zero derivatives."""
         return (meas.y, 0.0, 0.0, 0.0)

@@ -19,7 +19,6 @@ from .common import check_duty, data_qos, NodeBase
 from .controller_base import multiarray
 from .params import NodeParams
 from .spin import run_node
-from ..core.loop.assembly import SchedulerBlock
 from ..core.pwm.modes import is_forbidden
 from ..core.safety.guard import CLOSED_VALVES
 from ..core.safety.validation import Watchdog
@@ -60,7 +59,7 @@ class PwmSchedulerNode(NodeBase, Node):
             self.steady_timer(min(0.01, safety.duty_timeout / 5), self._watchdog_check)
 
     def _make_block(self):
-        return SchedulerBlock(self.p.groups, self.p['mode_per_sample'])
+        return self.p.block()
 
     def _on_params(self, changes):
         self.block.set_params(changes)

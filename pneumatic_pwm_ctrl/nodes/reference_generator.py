@@ -15,7 +15,6 @@ from rclpy.node import Node
 from .common import data_qos, NodeBase, SampleTime, unchecked
 from .params import NodeParams
 from .spin import run_node
-from ..core.loop.assembly import ReferenceBlock
 from ..core.safety.guard import SensorBounds, StampGate
 
 
@@ -28,7 +27,7 @@ class ReferenceGenerator(NodeBase, Node):
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
         self.p = NodeParams(self, 'reference_generator')
-        self.block = ReferenceBlock(self.p.groups)
+        self.block = self.p.block()
         self.p.on_change = self.block.set_params
         note = getattr(self.block.reference, 'note', None)
         if note is not None:

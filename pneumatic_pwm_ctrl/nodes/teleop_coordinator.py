@@ -26,7 +26,6 @@ from rclpy.node import Node
 from .common import data_qos, NodeBase, SampleTime, set_stamp, unchecked
 from .params import NodeParams
 from .spin import run_node
-from ..core.loop.assembly import CoordinatorBlock
 from ..core.plant.measurement import Measurement
 from ..core.safety.guard import SensorBounds, StampGate
 
@@ -46,7 +45,7 @@ class TeleopCoordinator(NodeBase, Node):
         dt = self.p.groups['sampling'].period
         self.lockstep = mode == 'lockstep'
         self.clock = SampleTime(dt, self.lockstep)
-        self.block = CoordinatorBlock(self.p.groups)
+        self.block = self.p.block()
         self.link = self.block.link
         safety = self.p.groups['safety']
         self.bounds = SensorBounds(safety)

@@ -272,20 +272,23 @@ class CoordinatorBlock(Block):
         return self.step(t, master, slave)[1]
 
 
-def build(part, groups, scenario=None, factories=None):
+def build(part, groups, scenario=None, factories=None, arming=None):
     """
-    Return the block of a core.loop.wiring.Part from its groups.
+    Return the block of a core.loop.wiring.Part from its groups: the one kind-to-block map.
 
+    The offline runner and the nodes (nodes/params.py NodeParams.block) both build here.
     ``scenario`` (core.experiments.scenarios.Scenario) gives a plant its disturbance and the
     operator the run length; ``factories`` maps a kind to a replacement class
-    (the plant class for 'plant_sim').
+    (the plant class for 'plant_sim'); ``arming``: a plant node's own core.safety.arming
+    Arming, fed by its lifecycle (offline, None: the block arms on its own samples).
     """
     factories = factories or {}
     kind, params = part.kind, part.params
     if kind == 'plant_sim':
         return PlantBlock(groups, params.get('seed', 0),
                           scenario.disturbance if scenario is not None else None,
-                          factories.get('plant_sim', PneumaticPlant))
+                          factories.get('plant_sim', PneumaticPlant), arming=arming,
+                          observe_arming=arming is None)
     if kind == 'reference_generator':
         return ReferenceBlock(groups)
     simulated = params.get('simulated_plant', False)
