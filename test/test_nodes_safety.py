@@ -334,17 +334,17 @@ def test_realtime_plant_closes_its_valves_where_the_watchdog_expires_inside_a_la
         node.publish_sensors(0)     # the first tick's sample 0: the plant arms on it
         node._on_valves(UInt8MultiArray(data=[1, 0, 0, 1]))     # pressurise P, vent N
         now = time.monotonic_ns()
-        rt = node.rt
+        rt = node.drive.rt
         rt.t0 = now - dt_ns - dt_ns // 2                          # one sample is due
         rt.prev_tick = now
-        node._tick()
+        node.drive.tick()
         assert node.k == 1 and node.applied == (1, 0, 0, 1)
         rt.t0 -= 99 * dt_ns                                       # 100 samples are due
         timeout = node.block.groups['safety'].valve_timeout
-        node._last_cmd = rt.t0 + 5 * dt_ns - int(timeout * 1e9)
+        node.drive._last_cmd = rt.t0 + 5 * dt_ns - int(timeout * 1e9)
         statuses = []
         node._diag_pub.publish = lambda arr: statuses.extend(arr.status)
-        node._tick()
+        node.drive.tick()
         assert node.k >= 100 and node.applied == CLOSED_VALVES
         assert 'no_valve_command' in node.faults
         # The ERROR published at the trip already reports the valves it closed.
@@ -366,20 +366,21 @@ def test_realtime_plant_closes_its_valves_where_the_watchdog_expires_inside_a_la
 
 def test_lockstep_plant_reports_a_stall_from_its_timer_not_from_its_report(ros):
     """lockstep_stalled comes from the 1 Hz check; building a report changes nothing."""
-    from pneumatic_pwm_ctrl.nodes.plant_sim import PlantSim, STALL_AFTER
+    from pneumatic_pwm_ctrl.nodes.plant_clocks import STALL_AFTER
+    from pneumatic_pwm_ctrl.nodes.plant_sim import PlantSim
     node = PlantSim(parameter_overrides=[_param('clock_mode', 'lockstep')])
     try:
         statuses = []
         node._diag_pub.publish = lambda arr: statuses.extend(arr.status)
-        node.protocol.published = 0
+        node.drive.protocol.published = 0
         node._last_progress = time.monotonic() - STALL_AFTER - 1.0
         node.diagnostic_values()
         assert not node.faults and node.counters['stalled_waits'] == 0
-        node._check_lockstep_stall()
+        node.drive.check_stall()
         assert 'lockstep_stalled' in node.faults and node.counters['stalled_waits'] == 1
         assert len(statuses) == 1 and statuses[0].level == bytes([2])
         node._last_progress = time.monotonic()
-        node._check_lockstep_stall()
+        node.drive.check_stall()
         assert node.counters['stalled_waits'] == 1
     finally:
         node.destroy_node()
@@ -404,19 +405,20 @@ def test_lockstep_protocol_rejects_stray_clock_and_ready_samples(ros):
         peer = '/slave/plant_sim'
 
         def ready(node, t_ns):
-            node._on_peer_ready(peer, clock(t_ns))
+            node.drive.on_peer_ready(peer, clock(t_ns))
 
-        owner.protocol.published = 10             # /clock of sample 10 is out
+        owner.drive.protocol.published = 10             # /clock of sample 10 is out
         ready(owner, 11 * DT_NS)                  # the peer stepped to 11: fine
-        assert owner.protocol.peer_ready[peer] == 11 and not owner.rejections
+        assert owner.drive.protocol.peer_ready[peer] == 11 and not owner.rejections
         for bad in (12 * DT_NS, 10 * DT_NS, 11 * DT_NS + 1, 10**15):
             ready(owner, bad)                     # ahead, back, off grid, far ahead
-        assert owner.protocol.peer_ready[peer] == 11
+        assert owner.drive.protocol.peer_ready[peer] == 11
         assert sum(owner.rejections.values()) == 4, owner.rejections
-        follower.protocol.k, follower.protocol.published = 5, 4
+        follower.drive.protocol.k, follower.drive.protocol.published = 5, 4
         for bad in (7 * DT_NS, 5 * DT_NS + 3, 10**15):
-            follower._on_clock(clock(bad))
-        assert follower.protocol.pending_clock is None and follower.protocol.published == 4
+            follower.drive.on_clock(clock(bad))
+        protocol = follower.drive.protocol
+        assert protocol.pending_clock is None and protocol.published == 4
         assert sum(follower.rejections.values()) == 3, follower.rejections
     finally:
         owner.destroy_node()
@@ -450,17 +452,17 @@ def test_a_foreign_publisher_on_valve_command_is_a_fault_and_valves_stay_closed(
         plant.guard.check()
         assert plant.guard.ok and 'foreign_publisher' not in plant.faults
         plant._on_valves(UInt8MultiArray(data=[1, 0, 0, 1]))
-        assert plant.latest_valves == (1, 0, 0, 1)
+        assert plant.drive.latest_valves == (1, 0, 0, 1)
         stray_pub = stray.create_publisher(UInt8MultiArray, 'valve_command',
                                            data_qos('realtime'))
         assert spin_until(lambda: 'foreign_publisher' in plant.faults)
         assert '/g/stray' in plant.faults['foreign_publisher']
         plant._on_valves(UInt8MultiArray(data=[0, 1, 1, 0]))      # whoever sent it
-        assert plant.latest_valves == CLOSED_VALVES
+        assert plant.drive.latest_valves == CLOSED_VALVES
         stray.destroy_publisher(stray_pub)
         assert spin_until(lambda: 'foreign_publisher' not in plant.faults)
         plant._on_valves(UInt8MultiArray(data=[0, 1, 1, 0]))
-        assert plant.latest_valves == (0, 1, 1, 0)
+        assert plant.drive.latest_valves == (0, 1, 1, 0)
         assert own_pub.get_subscription_count() >= 1
     finally:
         for n in (plant, own, stray):
@@ -517,20 +519,20 @@ def test_lockstep_controller_has_no_reference_watchdog(ros):
 
 def test_lockstep_plant_ends_when_the_clock_owner_left_the_graph(ros):
     """Issue 21.5: a non-owner plant whose /clock owner, once seen, is gone ends (status 1)."""
-    from pneumatic_pwm_ctrl.nodes import plant_sim
+    from pneumatic_pwm_ctrl.nodes import plant_clocks, plant_sim
     plant = plant_sim.PlantSim(parameter_overrides=[_param('clock_owner', False)])
     try:
         publishers = [0]
         plant.count_publishers = lambda topic: publishers[0] if topic == '/clock' else 0
-        plant._check_owner()                      # never seen: the owner may come later
-        assert plant._owner_gone is None and not plant.stop_future.done()
+        plant.drive.check_owner()                      # never seen: the owner may come later
+        assert plant.drive._owner_gone is None and not plant.stop_future.done()
         publishers[0] = 1
-        plant._check_owner()
+        plant.drive.check_owner()
         publishers[0] = 0
-        plant._check_owner()                      # gone: the wait starts
-        assert plant._owner_gone is not None and not plant.stop_future.done()
-        plant._owner_gone -= plant_sim.OWNER_GONE_AFTER
-        plant._check_owner()
+        plant.drive.check_owner()                      # gone: the wait starts
+        assert plant.drive._owner_gone is not None and not plant.stop_future.done()
+        plant.drive._owner_gone -= plant_clocks.OWNER_GONE_AFTER
+        plant.drive.check_owner()
         assert plant.stop_future.done() and plant.exit_code == 1
     finally:
         plant.destroy_node()

@@ -11,7 +11,8 @@ Before sample 0 the owner (and a realtime plant) waits for the graph
 (nodes/startup.py: ``wait_for_nodes``, ``wait_for_recorder``, ``startup_delay``).
 Every plant stops after ``duration`` (the sample count of the offline runner).  A
 plant that is not the clock owner ends with status 1 and one ERROR line when the
-owner's /clock, once seen, has left the graph for OWNER_GONE_AFTER s: a split pair's
+owner's /clock, once seen, has left the graph for OWNER_GONE_AFTER s (nodes/plant_clocks.py,
+as the two clocks' other rules): a split pair's
 slave side whose master side died ends instead of waiting for ever.
 
 Realtime: a wall timer at the sample rate steps the plant with the latest valve
@@ -36,26 +37,18 @@ import time
 
 from rclpy.lifecycle import LifecycleNode
 
-from . import recorder_progress
 from .arming_node import ArmingNode
 from .command_guard import CommandSourceGuard
 from .common import (check_valves, data_qos, LockstepSlices, NodeBase, SampleTime, set_stamp,
                      stamp_to_ns, unchecked)
 from .description import DescriptionPublisher
 from .params import NodeParams
+from .plant_clocks import LockstepDrive, RealtimeDrive
 from .spin import run_node
 from .startup import StartupGate
-from ..core.loop.lockstep import LockstepPlant
-from ..core.loop.realtime import LatencyMeter, RealtimeClock
 from ..core.plant.cylinder import warm_up
 from ..core.safety.arming import Arming
-from ..core.safety.guard import CLOSED_VALVES, protocol_sample, SensorBounds, StampGate
-
-#: Lockstep: no valve_command of the current sample for this long (s) -> lockstep_stalled.
-STALL_AFTER = 5.0
-#: Lockstep, not the clock owner: the owner's /clock publisher, once seen, gone from the
-#: graph this long (s) -> the plant ends with status 1 (a split pair's master side died).
-OWNER_GONE_AFTER = 3.0
+from ..core.safety.guard import CLOSED_VALVES, SensorBounds, StampGate
 
 
 class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
@@ -93,31 +86,9 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         self._run_started = None
         self._tick_handle = None
         self._last_progress = time.monotonic()
-        self._owner_seen, self._owner_gone = False, None     # lockstep: _check_owner
-        wait = self.lockstep and self.p['wait_for_external_force']
-        self.progress = None
-        if self.lockstep:
-            watch = recorder_progress.observers(self, self.p['wait_for_recorder'])
-            self.protocol = LockstepPlant(self, self.p['clock_owner'], self._peers(), wait,
-                                          self.n_total, observers=watch,
-                                          window=recorder_progress.WINDOW)
-            if watch:
-                self.progress = recorder_progress.RecorderProgress(
-                    self, watch[0], self.protocol, self.clock.dt_ns)
-            self.steady_timer(1.0, self._check_lockstep_stall)
-        else:
-            self.rt = RealtimeClock(self.clock.dt_ns)
-            self.latency = LatencyMeter()
-            self.latest_valves = CLOSED_VALVES
-            self.f_ext = 0.0
-            self._fresh = False
-            self._last_cmd = None
-            self._k = 0
-        if not self.lockstep or self.p['clock_owner']:
-            needs = [self.resolve_topic_name('valve_command')]
-            if wait:
-                needs.append(self.resolve_topic_name('external_force'))
-            needs += [f'{peer}/lockstep_ready' for peer in self._peers()]
+        self.drive = (LockstepDrive if self.lockstep else RealtimeDrive)(self)
+        needs = self.drive.startup_needs()
+        if needs is not None:
             self.startup = StartupGate(self, self.p['wait_for_nodes'],
                                        self.p['wait_for_recorder'], self.p['startup_delay'],
                                        [self.pub_js], needs, self._start, [self.guard])
@@ -127,12 +98,6 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
     def _close_valves(self):
         """Apply 0000 from now on (the next step or tick integrates with it)."""
         self.applied = CLOSED_VALVES
-
-    def _peers(self):
-        if not (self.lockstep and self.p['clock_owner']):
-            return []
-        return [p.strip().rstrip('/') for p in self.p['lockstep_peers'].split(',')
-                if p.strip()]
 
     def _make_endpoints(self):
         from geometry_msgs.msg import WrenchStamped
@@ -162,16 +127,6 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         from std_msgs.msg import Empty
         self._run_end = self.create_publisher(
             Empty, '/run_end', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        if self.lockstep:
-            if self.p['clock_owner']:
-                self.pub_clock = self.sample_publisher(Clock, '/clock', qos)
-                for peer in self._peers():
-                    self.sample_subscription(
-                        Clock, f'{peer}/lockstep_ready',
-                        lambda msg, peer=peer: self._on_peer_ready(peer, msg), qos)
-            else:
-                self.pub_ready = self.sample_publisher(Clock, 'lockstep_ready', qos)
-                self.sample_subscription(Clock, '/clock', self._on_clock, qos)
 
     def _on_params(self, changes):
         self.block.set_params(changes)
@@ -197,7 +152,7 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
     @property
     def k(self):
         """Return the plant's sample index (its time is k T_s)."""
-        return self.protocol.k if self.lockstep else self._k
+        return self.drive.k
 
     # --- the lockstep port (core.loop.lockstep.LockstepPlant calls these) ------------------
     def step(self, k, valves, f_ext):
@@ -209,7 +164,7 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
 
     def publish_sensors(self, k, stamp_ns=None):
         """Measure at t_k and publish pressures, load cell, then joint_states."""
-        m = self.block.sample(k * self.dt if self.lockstep else None)
+        m = self.block.sample(self.drive.sample_time(k))
         self._last_meas = m
         self.observe_sample(m)
         stamp_ns = self.clock.stamp_ns(k) if stamp_ns is None else stamp_ns
@@ -233,12 +188,12 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
     def publish_clock(self, k):
         """Owner: publish /clock t_k."""
         set_stamp(self.m_clock.clock, self.clock.stamp_ns(k))
-        self.pub_clock.publish(self.m_clock)
+        self.drive.publish_clock(self.m_clock)
 
     def publish_ready(self, k):
         """Follower: report that this plant stepped to sample k."""
         set_stamp(self.m_clock.clock, self.clock.stamp_ns(k))
-        self.pub_ready.publish(self.m_clock)
+        self.drive.publish_ready(self.m_clock)
 
     # --- inputs ----------------------------------------------------------------------
     def _on_valves(self, msg):
@@ -250,15 +205,7 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
         if not self.guard.ok:            # a foreign publisher: act on no command
             valves = CLOSED_VALVES
             self.counters.inc('foreign_commands_ignored')
-        if self.lockstep:
-            self.protocol.on_valves(valves)
-            return
-        self.latest_valves = valves
-        self._fresh = True
-        now = time.monotonic_ns()
-        self._last_cmd = now
-        self.clear_fault('no_valve_command')
-        self.latency.command(self.counters['samples'], now)
+        self.drive.on_valves(valves)
 
     def _on_force(self, msg):
         f = msg.wrench.force.x
@@ -267,152 +214,29 @@ class PlantSim(ArmingNode, LockstepSlices, NodeBase, LifecycleNode):
             self.reject(reason)
             return
         t_ns = stamp_to_ns(msg.header.stamp)
-        if self.lockstep and self.protocol.wait_force:
-            reason = self.force_gate.check(t_ns, floor_ns=(self.k - 1) * self.clock.dt_ns)
-        elif self.lockstep:
-            reason = self.force_gate.check(t_ns)
-        else:
-            reason = self.force_gate.check(t_ns, self.get_clock().now().nanoseconds)
+        reason = self.drive.check_force(t_ns)
         if reason:
             self.reject(reason)
             return
         self.force_gate.accept(t_ns)
-        if self.lockstep:
-            self.protocol.on_force(t_ns // self.clock.dt_ns, f)
-        else:
-            self.f_ext = f
-
-    def _protocol_sample(self, what, stamp, window):
-        """Return the sample of a lockstep protocol stamp inside ``window``, or None."""
-        k, reason = protocol_sample(what, stamp_to_ns(stamp), self.clock.dt_ns, *window)
-        if reason:
-            self.reject(reason)
-        return k
-
-    def _on_peer_ready(self, peer, msg):
-        k = self._protocol_sample(f'{peer}/lockstep_ready', msg.clock,
-                                  self.protocol.peer_window(peer))
-        if k is not None:
-            self.protocol.on_peer_ready(peer, k)
-
-    def _on_clock(self, msg):
-        k = self._protocol_sample('/clock', msg.clock, self.protocol.clock_window())
-        if k is not None:
-            self.protocol.on_clock(k)
+        self.drive.on_force(t_ns, f)
 
     def _start(self):
         """Start sample 0 (the graph is up)."""
         self.get_logger().info(f'{self.p["clock_mode"]}: graph up, starting at t = 0')
         self._last_progress = self._run_started = time.monotonic()
-        if self.lockstep:
-            self.protocol.start()
-        else:
-            self._k = 0
-            self._tick_handle = self._tick
-            self.sample_timer(self.dt, self._tick)
-
-    # --- realtime --------------------------------------------------------------------
-    def _tick(self):
-        now = time.monotonic_ns()
-        rt = self.rt
-        if rt.t0 is None:
-            rt.first_tick(now)
-            self._stamp_and_publish(now)
-            return
-        steps = rt.due_steps(now, self._k)
-        self.counters['late_ticks'] = rt.late_ticks
-        self.counters['skipped_ticks'] = rt.skipped_ticks
-        if steps <= 0:
-            return
-        if not self._fresh:
-            self.counters['missed_samples'] += 1
-        self._fresh = False
-        k = k0 = self._k
-        dt = self.dt
-        block = self.block
-        k_close = rt.watchdog_sample(self._last_cmd, self.block.groups['safety'].valve_timeout)
-        tripped = k_close is not None and k_close < k + steps
-        valves = self.latest_valves
-        if tripped:
-            if k_close > k:
-                block.apply(k * dt, k_close * dt, valves, self.f_ext)
-                k = k_close
-            self.latest_valves = valves = CLOSED_VALVES
-        self.applied = block.apply(k * dt, (k0 + steps) * dt, valves, self.f_ext)
-        if tripped:
-            # Raised after the valves are applied: the ERROR status it publishes at
-            # once must already report valves 0000.
-            self._raise_valve_fault()
-        self._k = k0 + steps
-        if self.n_total is not None and self._k >= self.n_total:
-            self.cancel_sample_timer(self._tick_handle)
-            self.on_loop(self.finish)       # after the cycle: no sample waits for it
-            return
-        self._stamp_and_publish(now)
-
-    def _raise_valve_fault(self):
-        """Report the valves closed for want of commands; raise the fault once."""
-        if 'no_valve_command' not in self.faults:
-            self.counters['watchdog_trips'] += 1
-            timeout = self.block.groups['safety'].valve_timeout
-            self.set_fault('no_valve_command', f'no valid valve_command for more than '
-                           f'{timeout:.3f} s: valves 0000')
-
-    def _stamp_and_publish(self, wall_ns):
-        self.latency.published(self.counters['samples'], wall_ns)
-        self.publish_sensors(self._k, self.get_clock().now().nanoseconds)
+        self.drive.start()
 
     # --- diagnostics -----------------------------------------------------------------
-    def _check_owner(self):
-        """
-        Lockstep, not the clock owner: end (status 1) once the owner left the graph.
-
-        Without its /clock nothing can advance: a slave side whose master side died
-        would wait for ever.  The owner counts as gone OWNER_GONE_AFTER s after its
-        /clock publisher, seen before, left the graph.
-        """
-        now = time.monotonic()
-        if self.count_publishers('/clock') > 0:
-            self._owner_seen, self._owner_gone = True, None
-            return
-        if not self._owner_seen or self.stop_future.done():
-            return
-        self._owner_gone = self._owner_gone or now
-        if now - self._owner_gone >= OWNER_GONE_AFTER:
-            self.get_logger().error(
-                f'the clock owner (/clock, the master side of a pair) left the graph '
-                f'{OWNER_GONE_AFTER:g} s ago at sample {self.k}: nothing can advance, '
-                f'ending this side (status 1)')
-            self.finish(1)
-
-    def _check_lockstep_stall(self):
-        """Raise lockstep_stalled while no valve_command of the current sample came for 5 s."""
-        if not self.p['clock_owner']:
-            self._check_owner()
-        if self.progress is not None:
-            self.progress.check()
-            if self.protocol.waiting_for():
-                self._last_progress = time.monotonic()    # waiting for the recorder
-                return
-        waited = time.monotonic() - self._last_progress
-        if self.protocol.published < 0 or waited <= STALL_AFTER or self.stop_future.done():
-            return
-        self.counters.inc('stalled_waits')
-        # set_fault logs when the fault is new; the 1 Hz report carries the growing wait.
-        self.set_fault('lockstep_stalled',
-                       f'no valve_command for sample {self.k} for {waited:.0f} s')
-
     def diagnostic_values(self):
         """Counters plus the valve switches, simulated time, applied valves and latency."""
         self.counters['valve_switches'] = self.plant.valve_switches
-        if not self.lockstep:
-            self.counters['latency_resyncs'] = self.latency.resyncs
+        clock_values = self.drive.diagnostic_values()    # also updates its counters
         out = super().diagnostic_values()
         out['sim_time'] = f'{self.k * self.dt if self._run_started else 0.0:.3f}'
         out['valves'] = ''.join(str(v) for v in self.applied)
         out.update(self.arming_values())
-        if not self.lockstep:
-            out.update(self.latency.summary())
+        out.update(clock_values)
         out.update(self.loop_values())
         return out
 

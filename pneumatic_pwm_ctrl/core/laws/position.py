@@ -13,8 +13,7 @@ same s: SC3 M7 / M1 / M6 by s > eps, |s| <= eps, s < -eps; SC7 adds the half mod
 M3|M5 (eps < s <= beta) and M2|M4 (-beta <= s < -eps), the choice by the sign of E1.
 """
 
-from collections import namedtuple
-from typing import Optional
+from typing import Any, NamedTuple, Optional
 
 from . import registry as laws
 from .mapping import duty_map, PRESSURISING, ProfileSelector
@@ -22,12 +21,24 @@ from .model import ActuatorModel, B_FLOOR
 from .signals import StateEstimator
 from .stiffness import StiffnessMapping
 from ..params import EstimatorParams, MBCParams, RigParams, SCParams, StiffnessParams
-from ..topics import LAW_STATE_FIELDS
 
-#: Fields after ``duty``: core/topics.py LAW_STATE_FIELDS (controller_state's fields).
-ControlOutput = namedtuple('ControlOutput', ('duty',) + LAW_STATE_FIELDS)
-ControlOutput.__doc__ = ('One sample of a law: duty 9-vector, input u, surface s, drift f, '
-                         'b6, b7 and the 7-mode profile in force (0 pressurising, 1 venting).')
+
+class ControlOutput(NamedTuple):
+    """
+    One sample of a law: the duty 9-vector and what controller_state carries of it.
+
+    The fields after ``duty`` are core/topics.py LAW_STATE_FIELDS, in that order
+    (test/test_topics.py): input u, surface s, drift f, b6, b7 and the 7-mode profile
+    in force (0 pressurising, 1 venting, 2 the 9-mode map).
+    """
+
+    duty: Any
+    u: float
+    s: float
+    f: float
+    b6: float
+    b7: float
+    profile: int
 
 
 def one_hot(mode):
