@@ -111,16 +111,32 @@ def test_teleoperation_slave_follows_master():
 
 
 def test_pure_python_path_matches_numba():
-    """PNEUMATIC_NO_JIT=1 (no numba) reproduces the compiled plant's run."""
-    code = ('import json,sys;'
-            'from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario;'
-            'from pneumatic_pwm_ctrl.core.loop.experiment import run;'
-            's=load_scenario("E1");s.duration=0.3;r=run(s,"MBC7",0);'
-            'print(json.dumps(r.actuators["actuator"].data["y_true"].tolist()))')
+    """
+    PNEUMATIC_NO_JIT=1 (no numba) reproduces the compiled run bit for bit (issue 23).
+
+    The plant, the estimator, the surface, the MBC step, the duty maps and the profile
+    rule are kernels (core/_jit.py): the same functions run compiled and as Python.
+    """
+    code = """if True:
+        import json
+        from pneumatic_pwm_ctrl.core.experiments.scenarios import load_scenario
+        from pneumatic_pwm_ctrl.core.loop.experiment import run
+        out = {}
+        for sc, law in (('E1', 'MBC7'), ('E1', 'MBC5'), ('E1', 'SC7'), ('E1', 'MBC9'),
+                        ('E7', 'MBC7')):
+            s = load_scenario(sc)
+            s.duration = 0.3 if sc != 'E7' else 9.0     # the operator needs 9 s
+            for a, tr in run(s, law, 0).actuators.items():
+                out.update({f'{sc}/{law}/{a}/{k}': v.tobytes().hex()
+                            for k, v in tr.data.items()})
+        print(json.dumps(out))
+    """
     outs = []
     for flag in ('0', '1'):
         env = dict(os.environ, PNEUMATIC_NO_JIT=flag, PYTHONPATH=REPO)
         res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                              env=env, timeout=300, check=True)
-        outs.append(np.array(json.loads(res.stdout)))
-    assert outs[0] == pytest.approx(outs[1], rel=1e-9, abs=1e-12)
+        outs.append(json.loads(res.stdout))
+    assert len(outs[0]) > 50 and outs[0].keys() == outs[1].keys()
+    differ = [k for k in outs[0] if outs[0][k] != outs[1][k]]
+    assert not differ, differ

@@ -536,3 +536,25 @@ def test_lockstep_plant_ends_when_the_clock_owner_left_the_graph(ros):
         assert plant.stop_future.done() and plant.exit_code == 1
     finally:
         plant.destroy_node()
+
+
+def test_controller_reports_its_laws_compute_per_sample(ros):
+    """Issue 23: /diagnostics carries the law step's median and p99 over the last samples."""
+    from pneumatic_pwm_ctrl.nodes.controller_base import LAW_WINDOW
+    from pneumatic_pwm_ctrl.nodes.position_controller import PositionController
+    ctrl = PositionController(parameter_overrides=_realtime())
+    try:
+        assert 'law_p99_us' not in ctrl.diagnostic_values()      # no sample yet
+        sent = _capture(ctrl.pub_duty)
+        for _ in range(30):
+            _feed(ctrl, ctrl.wall_ns())
+            time.sleep(0.001)                     # fresh, increasing stamps
+        assert len(sent) == 30 and len(ctrl.law_ns) == 30
+        values = ctrl.diagnostic_values()
+        median, p99 = float(values['law_median_us']), float(values['law_p99_us'])
+        ns = sorted(ctrl.law_ns)
+        assert 0.0 < median <= p99
+        assert median == round(ns[15] / 1e3, 1) and p99 == round(ns[28] / 1e3, 1)
+        assert ctrl.law_ns.maxlen == LAW_WINDOW
+    finally:
+        ctrl.destroy_node()

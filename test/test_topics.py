@@ -102,3 +102,20 @@ def test_every_field_has_a_unit_or_is_a_label():
         for f in m.fields:
             assert f.desc and f.where, (m.name, f.name)
             assert f.unit or m.stamp == 'latched' or m.name == '/diagnostics', (m.name, f.name)
+
+
+def test_the_trace_records_each_value_under_its_label():
+    from pneumatic_pwm_ctrl.core.loop.experiment import ActuatorTrace
+    from pneumatic_pwm_ctrl.core.plant.measurement import Measurement
+    trace = ActuatorTrace(2)
+    meas = Measurement(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    out = ControlOutput([0.1 * i for i in range(9)], 7.0, 8.0, 9.0, 10.0, 11.0, 1)
+    trace.record(1, meas, np.array([12.0, 13.0]), (14.0, 15.0, 16.0, 17.0), out,
+                 (1, 0, 0, 1), 18.0, 3)
+    d = {k: v[1] for k, v in trace.data.items()}
+    assert (d['y'], d['p_p'], d['p_n'], d['force'], d['tau']) == (1.0, 2.0, 3.0, 4.0, 5.0)
+    assert (d['y_true'], d['v_true'], d['external_force']) == (12.0, 13.0, 18.0)
+    assert [d[k] for k in topics.LAW_STATE_FIELDS] == [7.0, 8.0, 9.0, 10.0, 11.0, 1.0]
+    assert list(d['ref']) == [14.0, 15.0, 16.0, 17.0] and d['fault'] == 3
+    assert list(d['duty']) == out.duty and list(d['valves']) == [1, 0, 0, 1]
+    assert not trace.data['y'][0] and trace.data['valves'].dtype == np.uint8

@@ -1,10 +1,11 @@
 """
-Compiled kernels on demand: numba only in the processes that integrate a plant.
+Compiled kernels on demand: numba only in the processes that run a plant or a law.
 
 ``@kernel`` registers a plain-Python function and returns it unchanged, so importing
-a module that defines kernels never imports numba (a controller process stays lean:
-numba costs ~57 MB and ~0.5 s per process).  :func:`compile_kernels` (called by the
-first :class:`~pneumatic_pwm_ctrl.core.plant.cylinder.PneumaticPlant`) compiles every
+a module that defines kernels never imports numba (a scheduler, coordinator or recorder
+process stays lean: numba costs ~57 MB and ~0.5 s per process).  :func:`compile_kernels`
+(called by the first :class:`~pneumatic_pwm_ctrl.core.plant.cylinder.PneumaticPlant`
+and by the laws' estimator, filters and profile rule) compiles every
 registered kernel with ``numba.njit(cache=True)`` in registration order and rebinds
 its name in each module namespace that holds the Python function, so kernels calling
 kernels call compiled code, and Python callers that look the kernel up through its

@@ -30,6 +30,7 @@ a fault holds, so a bag tells
 how long the run spent in a safe state (analysis/summary.py).
 """
 
+from collections import deque
 import time
 
 from rclpy.node import Node
@@ -41,6 +42,8 @@ from ..core.safety.guard import FAULT_CODES, ReferenceWatchdog, SAFE_DUTY, SAFE_
 from ..core.safety.validation import Watchdog
 from ..core.topics import CONTROLLER_STATE_LABELS, layout_label, MODE_NAMES
 
+#: Samples over which /diagnostics reports the law's compute time.
+LAW_WINDOW = 1000
 DUTY_LABEL = layout_label('duty_cycle')
 STATE_LABEL = layout_label('controller_state')
 
@@ -76,6 +79,9 @@ class ControllerNode(NodeBase, Node):
         self.clock = SampleTime(self.dt, self.lockstep)
         safety = g['safety']
         self.block = self.p.block()
+        #: ns of each sample's law step behind its safety layer (the guard), the latest
+        #: LAW_WINDOW: /diagnostics law_median_us, law_p99_us (issue 23).
+        self.law_ns = deque(maxlen=LAW_WINDOW)
         self.soft_limit = self.block.soft_limit
         self.guard = self.block.guard
         self.watchdog = Watchdog(safety.sensor_timeout)
@@ -189,7 +195,9 @@ class ControllerNode(NodeBase, Node):
             self.publish_safe()
             self._publish_state(SAFE_OUTPUT, 'no_reference')
             return
+        t0 = time.perf_counter_ns()
         out, fault, reason = self.guard.step(t, meas, ref)
+        self.law_ns.append(time.perf_counter_ns() - t0)
         self.counters['samples'] += 1
         self.counters['law_resets'] = self.guard.resets
         if not fault and ref_state:
@@ -206,6 +214,15 @@ class ControllerNode(NodeBase, Node):
         self.m_duty.data = out.duty       # M1, or the return drive in a soft-limit trip
         self.pub_duty.publish(self.m_duty)
         self._publish_state(out, fault)
+
+    def diagnostic_values(self):
+        """Counters plus the law's compute per sample (median and p99 of the last 1000, us)."""
+        out = super().diagnostic_values()
+        if self.law_ns:
+            ns = sorted(self.law_ns)
+            out['law_median_us'] = f'{ns[len(ns) // 2] / 1e3:.1f}'
+            out['law_p99_us'] = f'{ns[int(0.99 * (len(ns) - 1))] / 1e3:.1f}'
+        return out
 
     def _watchdog_check(self):
         now = time.monotonic()

@@ -174,16 +174,7 @@ class ForceController:
         e1 = (mp.supply_pressure + mp.exhaust_pressure) - (pp + pn)  # (B4)
         profile = PRESSURISING
         if self.n_modes == 7:
-            profile = self.selector.update(t, _E1Only(e1))
+            profile = self.selector.update_from(t, 0.0, 0.0, 0.0, 0.0, e1)   # rule E1
         self.epsilon, self.beta = self.bands(meas.y, pp, pn, profile)
         mode = region_mode(s, self.epsilon, self.beta, self.n_modes, profile)  # Table XII
         return ControlOutput(one_hot(mode), 0.0, s, ef, 0.0, 0.0, profile)
-
-
-class _E1Only:
-    """Minimal actuation record for the E1 profile rule."""
-
-    __slots__ = ('e1',)
-
-    def __init__(self, e1):
-        self.e1 = e1

@@ -4,13 +4,30 @@ Streaming filters, differentiators and the state estimator the laws use.
 The 2nd-order Butterworth low-pass is designed in closed form (bilinear transform
 with the cutoff pre-warped, the design scipy.signal.butter(2, fc, fs=fs) makes; a
 test checks the coefficients against it), so no process that filters needs scipy,
-and runs sample by sample in plain Python (direct form II transposed): one object
-serves the offline runner and a node at 500 Hz without per-sample array overhead.
+and runs sample by sample (direct form II transposed) as kernels on small state
+arrays (core/_jit.py: compiled where numba runs, the same functions in Python with
+PNEUMATIC_NO_JIT=1): one implementation serves the offline runner, a node at 500 Hz,
+and a compiled loop that calls the kernels directly.
 """
 
 import math
 
+import numpy as np
+
+from .model import _MASS, _VISC, model_actuator_force
+from .._jit import compile_kernels, kernel
 from ..params import EstimatorParams
+
+# A filter's state: z1, z2, primed; a differentiator's: x, t, last, has_sample.
+_FILTER_STATE = 3
+_DIFF_STATE = 4
+# The estimator's state array: the position filter, the position differentiator, the
+# acceleration filter, the velocity differentiator.
+_FPOS, _DPOS, _FACC, _DVEL = 0, 3, 7, 10
+_NEST = 14
+# The estimator's coefficient vector: both filters' (b0, b1, b2, a1, a2), then the flags.
+_CPOS, _CACC, _ACC_FILTERED, _FORCE_BALANCE = 0, 5, 10, 11
+_NCOEF = 12
 
 
 def butter2_lowpass(fc, fs):
@@ -32,46 +49,87 @@ def butter2_lowpass(fc, fs):
     return b0, 2.0 * b0, b0, 2.0 * (k2 - 1.0) / d, (1.0 - math.sqrt(2.0) * k + k2) / d
 
 
+@kernel
+def filter_reset(st, i, c, j, x):
+    """Set filter state st[i:i+3] (coefficients c[j:j+5]) to the steady state of x."""
+    # Steady state of DF-II transposed for constant x (unit DC gain): y = x.
+    st[i] = x - c[j] * x
+    st[i + 1] = c[j + 2] * x - c[j + 4] * x
+    st[i + 2] = 1.0
+
+
+@kernel
+def filter_step(st, i, c, j, x):
+    """Filter one sample; the first sample primes the filter at steady state."""
+    if st[i + 2] == 0.0:
+        filter_reset(st, i, c, j, x)
+    y = c[j] * x + st[i]
+    st[i] = c[j + 1] * x - c[j + 3] * y + st[i + 1]
+    st[i + 1] = c[j + 2] * x - c[j + 4] * y
+    return y
+
+
+@kernel
+def diff_step(st, i, t, x):
+    """Backward difference of state st[i:i+4] at time t; 0 on the first sample."""
+    if st[i + 3] == 0.0 or t <= st[i + 1]:
+        d = 0.0 if st[i + 3] == 0.0 else st[i + 2]
+    else:
+        d = (x - st[i]) / (t - st[i + 1])
+    st[i] = x
+    st[i + 1] = t
+    st[i + 2] = d
+    st[i + 3] = 1.0
+    return d
+
+
+@kernel
+def estimate(st, c, m, t, y, p_p, p_n, f_load):
+    """
+    Return (y', y'') at time t from y (m), pressures (Pa) and load (N); m: model vector.
+
+    y' = d/dt of the filtered position; y'' from the force balance
+    (tau - b_v y' + F_load) / M or from the difference of y', then low-pass filtered
+    when the coefficient flags say so (StateEstimator).
+    """
+    v = diff_step(st, _DPOS, t, filter_step(st, _FPOS, c, _CPOS, y))
+    if c[_FORCE_BALANCE] != 0.0:
+        raw = (model_actuator_force(m, p_p, p_n) - m[_VISC] * v + f_load) / m[_MASS]
+    else:
+        raw = diff_step(st, _DVEL, t, v)
+    if c[_ACC_FILTERED] != 0.0:
+        return v, filter_step(st, _FACC, c, _CACC, raw)
+    return v, raw
+
+
 class Butterworth2:
     """Second-order Butterworth low-pass, cutoff ``fc`` (Hz) at sample rate ``fs`` (Hz)."""
 
     def __init__(self, fc, fs):
         self.b0, self.b1, self.b2, self.a1, self.a2 = butter2_lowpass(fc, fs)
-        self._z1 = self._z2 = 0.0
-        self._primed = False
+        compile_kernels()
+        self._c = np.array([self.b0, self.b1, self.b2, self.a1, self.a2])
+        self._st = np.zeros(_FILTER_STATE)
 
     def reset(self, x):
         """Set the state to the steady state for a constant input x."""
-        # Steady state of DF-II transposed for constant x (unit DC gain): y = x.
-        self._z1 = x - self.b0 * x
-        self._z2 = self.b2 * x - self.a2 * x
-        self._primed = True
+        filter_reset(self._st, 0, self._c, 0, float(x))
 
     def __call__(self, x):
         """Filter one sample; the first sample primes the filter at steady state."""
-        if not self._primed:
-            self.reset(x)
-        y = self.b0 * x + self._z1
-        self._z1 = self.b1 * x - self.a1 * y + self._z2
-        self._z2 = self.b2 * x - self.a2 * y
-        return y
+        return float(filter_step(self._st, 0, self._c, 0, float(x)))
 
 
 class Differentiator:
     """Backward difference (x_k - x_{k-1}) / (t_k - t_{k-1}); 0 on the first sample."""
 
     def __init__(self):
-        self._x = None
-        self._t = None
+        compile_kernels()
+        self._st = np.zeros(_DIFF_STATE)
 
     def __call__(self, t, x):
         """Return the derivative estimate at time t."""
-        if self._t is None or t <= self._t:
-            d = 0.0 if self._t is None else self._last
-        else:
-            d = (x - self._x) / (t - self._t)
-        self._x, self._t, self._last = x, t, d
-        return d
+        return float(diff_step(self._st, 0, float(t), float(x)))
 
 
 class StateEstimator:
@@ -81,25 +139,25 @@ class StateEstimator:
     Velocity: Butterworth-filtered position, differentiated.  Acceleration either
     from the force balance with measured pressures and load cell,
     ``y'' = (tau - b_v y' + F_load) / M`` (model parameters), low-pass filtered, or
-    from a second filtered difference of the position.
+    from a second filtered difference of the position.  The state and coefficients
+    are arrays for the kernel :func:`estimate` (the model's own vector is read live).
     """
 
     def __init__(self, params: EstimatorParams, model, sample_rate):
         self.params = params.validate()
         self.model = model
-        self._fpos = Butterworth2(params.velocity_cutoff, sample_rate)
-        self._dpos = Differentiator()
-        self._facc = (Butterworth2(params.acceleration_cutoff, sample_rate)
-                      if params.acceleration_cutoff > 0 else (lambda x: x))
-        self._dvel = Differentiator()
-        self._force_balance = params.acceleration_source == 'force_balance'
+        compile_kernels()
+        c = np.zeros(_NCOEF)
+        c[_CPOS:_CPOS + 5] = butter2_lowpass(params.velocity_cutoff, sample_rate)
+        if params.acceleration_cutoff > 0:
+            c[_CACC:_CACC + 5] = butter2_lowpass(params.acceleration_cutoff, sample_rate)
+            c[_ACC_FILTERED] = 1.0
+        c[_FORCE_BALANCE] = float(params.acceleration_source == 'force_balance')
+        self.coefficients = c
+        self.state = np.zeros(_NEST)
 
     def __call__(self, t, y, p_p, p_n, f_load):
         """Return (y', y'') estimates at time t from y (m), pressures (Pa), load (N)."""
-        v = self._dpos(t, self._fpos(y))
-        mp = self.model.params
-        if self._force_balance:
-            raw = (self.model.actuator_force(p_p, p_n) - mp.viscous * v + f_load) / mp.mass
-        else:
-            raw = self._dvel(t, v)
-        return v, self._facc(raw)
+        v, a = estimate(self.state, self.coefficients, self.model.vector, float(t), float(y),
+                        float(p_p), float(p_n), float(f_load))
+        return float(v), float(a)

@@ -25,8 +25,9 @@ from ..experiments.metrics import (control_result, position_metrics, safe_state_
 from ..experiments.scenarios import GROUPS as SCENARIO_GROUPS
 from ..topics import LAW_STATE_FIELDS
 
-#: The scalar columns of a trace: sensors, truth, the law's outputs (core/topics.py
-#: LAW_STATE_FIELDS, controller_state without ``fault``) and the external force.
+#: The scalar columns of a trace, in the order ActuatorTrace.record writes them: sensors,
+#: truth, the law's outputs (core/topics.py LAW_STATE_FIELDS, controller_state without
+#: ``fault``) and the external force.
 ACTUATOR_FIELDS = (('y', 'y_true', 'v_true', 'p_p', 'p_n', 'force', 'tau')
                    + LAW_STATE_FIELDS + ('external_force',))
 
@@ -38,32 +39,31 @@ class ActuatorTrace:
 
     ``fault`` is the controller's safe-state cause of each sample as a
     core.safety.guard.FAULT_CODES number (0: the law ran; controller_state's ``fault``).
+    The arrays are column views of two preallocated tables (floats; valves and fault
+    as uint8), so a sample is recorded with two row writes.
     """
 
     n: int
     data: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        for k in ACTUATOR_FIELDS:
-            self.data[k] = np.zeros(self.n)
-        self.data['ref'] = np.zeros((self.n, 4))
-        self.data['duty'] = np.zeros((self.n, 9))
-        self.data['valves'] = np.zeros((self.n, 4), dtype=np.uint8)
-        self.data['fault'] = np.zeros(self.n, dtype=np.uint8)
+        width = len(ACTUATOR_FIELDS)
+        self._floats = np.zeros((self.n, width + 4 + 9))
+        self._bytes = np.zeros((self.n, 5), dtype=np.uint8)
+        for i, k in enumerate(ACTUATOR_FIELDS):
+            self.data[k] = self._floats[:, i]
+        self.data['ref'] = self._floats[:, width:width + 4]
+        self.data['duty'] = self._floats[:, width + 4:]
+        self.data['valves'] = self._bytes[:, :4]
+        self.data['fault'] = self._bytes[:, 4]
 
     def record(self, k, meas, x, ref, out, valves, f_ext, fault=0):
         """Store sample k (``fault``: the controller's FAULT_CODES number)."""
-        d = self.data
-        d['y'][k], d['p_p'][k], d['p_n'][k] = meas.y, meas.p_p, meas.p_n
-        d['force'][k], d['tau'][k] = meas.force, meas.tau
-        d['y_true'][k], d['v_true'][k] = x[0], x[1]
-        for name, value in zip(LAW_STATE_FIELDS, out[1:]):
-            d[name][k] = value
-        d['ref'][k] = ref if isinstance(ref, tuple) else (ref, 0.0, 0.0, 0.0)
-        d['duty'][k] = out.duty
-        d['valves'][k] = valves
-        d['external_force'][k] = f_ext
-        d['fault'][k] = fault
+        r = ref if isinstance(ref, tuple) else (ref, 0.0, 0.0, 0.0)
+        # ACTUATOR_FIELDS' order: sensors, truth, the law's outputs, the external force.
+        self._floats[k] = (meas.y, x[0], x[1], meas.p_p, meas.p_n, meas.force, meas.tau,
+                           *out[1:], f_ext, *r, *out.duty)
+        self._bytes[k] = (*valves, fault)
 
     def truncate(self, n):
         """Keep the first n samples."""
