@@ -1,5 +1,8 @@
 """
-Shared fixtures: ``ros``, an rclpy context for in-process node tests; test order.
+Shared fixtures and settings: ``ros``, test order, the hypothesis profile.
+
+``ros`` is an rclpy context for in-process node tests; hypothesis runs without a
+per-example deadline.
 
 Own domain id (pick_domain_id) and localhost discovery, so in-process nodes never
 meet another run's graph; shut down at the end of the module.  The fast set runs
@@ -9,7 +12,13 @@ first: the modules that start graphs of processes or build installs come last.
 import os
 
 from harness import pick_domain_id
+from hypothesis import settings
 import pytest
+
+# No per-example deadline: the first call of a kernel compiles it (seconds on a cold
+# numba cache, as on a fresh clone), and wall-clock limits are noise on this machine.
+settings.register_profile('pneumatic', deadline=None)
+settings.load_profile('pneumatic')
 
 
 @pytest.fixture(scope='module')

@@ -46,6 +46,7 @@ from .mapping import PRESSURISING, ProfileSelector
 from .model import ActuatorModel
 from .position import ControlOutput, one_hot, region_mode
 from .signals import Butterworth2, Differentiator
+from .._jit import compile_kernels
 from ..params import ForceParams, RigParams
 
 
@@ -101,6 +102,7 @@ class ForceController:
             raise ValueError(f'force control supports 3 or 7 modes, not {n_modes}')
         self.n_modes = n_modes
         self.sample_rate = sample_rate
+        compile_kernels()        # its filters, model and profile rule run compiled
         params = (params or ForceParams()).validate()
         self.model = ActuatorModel(model or RigParams())
         self._filter = Butterworth2(params.filter_cutoff, sample_rate)

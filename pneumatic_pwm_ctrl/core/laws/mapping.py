@@ -8,7 +8,7 @@ duties sum to 1, and the averaged jerk is ``sum_i d_i f_i = f + b6 u`` for u >= 
 
 import numpy as np
 
-from .._jit import compile_kernels, kernel
+from .._jit import kernel
 
 PRESSURISING = 0   # Table III: M7 M5 M1 M2 M6 (also the 5-mode mapping)
 VENTING = 1        # Table IV:  M7 M3 M1 M4 M6
@@ -95,7 +95,6 @@ def select_profile(st, rule, dwell, t, b2, b3, b4, b5, e1):
 
 
 def _duty(u, b2, b3, b4, b5, n_modes, profile):
-    compile_kernels()
     out = np.zeros(9)
     duty_into(out, float(u), float(b2), float(b3), float(b4), float(b5), n_modes, profile)
     return out.tolist()
@@ -135,7 +134,6 @@ class ProfileSelector:
     RULES = RULES
 
     def __init__(self, rule='max_b', dwell=0.01):
-        compile_kernels()
         self.state = np.array([float(VENTING if rule == 'venting' else PRESSURISING), 0.0, 0.0])
         self.set_rule(rule, dwell)
 

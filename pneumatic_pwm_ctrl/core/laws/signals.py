@@ -103,11 +103,15 @@ def estimate(st, c, m, t, y, p_p, p_n, f_load):
 
 
 class Butterworth2:
-    """Second-order Butterworth low-pass, cutoff ``fc`` (Hz) at sample rate ``fs`` (Hz)."""
+    """
+    Second-order Butterworth low-pass, cutoff ``fc`` (Hz) at sample rate ``fs`` (Hz).
+
+    A filter alone does not compile the kernels (a coordinator or sensor process stays
+    without numba): it runs compiled once a law or a plant in its process compiled them.
+    """
 
     def __init__(self, fc, fs):
         self.b0, self.b1, self.b2, self.a1, self.a2 = butter2_lowpass(fc, fs)
-        compile_kernels()
         self._c = np.array([self.b0, self.b1, self.b2, self.a1, self.a2])
         self._st = np.zeros(_FILTER_STATE)
 
@@ -124,7 +128,6 @@ class Differentiator:
     """Backward difference (x_k - x_{k-1}) / (t_k - t_{k-1}); 0 on the first sample."""
 
     def __init__(self):
-        compile_kernels()
         self._st = np.zeros(_DIFF_STATE)
 
     def __call__(self, t, x):
