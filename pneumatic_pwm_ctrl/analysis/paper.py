@@ -44,6 +44,14 @@ TABLE_X = {  # E4, RMS (mm) by real mass, model mass 1.4 kg
     'MBC7': {0.9: 1.06, 1.4: 1.28, 1.9: 1.53},
 }
 E4_MASSES = (0.9, 1.4, 1.9)
+#: The tables' "(%)" columns as printed (Tables VII, VIII and X; VI and IX carry theirs
+#: in ``rms_percent``): shown beside the mm values, never compared.
+PRINTED_PERCENT = {
+    'VII': {'SC3': 2.4, 'SC7': 2.0, 'MBC3': 5.4, 'MBC7': 4.4},        # steady RMS
+    'VIII': {'SC3': 7.4, 'SC7': 18, 'MBC3': 9.6, 'MBC7': 15},         # mean overshoot
+    'X': {'MBC3': {0.9: 1.99, 1.4: 1.76, 1.9: 2.22},
+          'MBC7': {0.9: 1.49, 1.4: 1.80, 1.9: 2.16}},
+}
 E7_SWITCHES = {'MBC3': 4792, 'MBC7': 3782}
 E7_RMS_REDUCTION = 0.11
 
