@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """
-Render the numbers README.md and docs/EXPERIMENTS.md quote from the facts.
+Render the numbers README.md, docs/EXPERIMENTS.md and docs/MODEL.md quote from the facts.
 
     python scripts/gen_doc_facts.py           # rewrite the <!-- facts: ... --> blocks
     python scripts/gen_doc_facts.py --check   # exit 1 if a block is out of date
 
 The paper's tables come from pneumatic_pwm_ctrl/analysis/paper.py, what the package
-measured from docs/reproduction.json (regenerate it with pneumatic_reproduce first).
+measured from docs/reproduction.json (regenerate it with pneumatic_reproduce first),
+the default rig's figures from the core's parameters and model.
 """
 
 import argparse
@@ -18,7 +19,7 @@ sys.path.insert(0, str(REPO))
 
 from pneumatic_pwm_ctrl.analysis.docfacts import load_facts, render_blocks  # noqa: E402
 
-DOCS = ('README.md', 'docs/EXPERIMENTS.md')
+DOCS = ('README.md', 'docs/EXPERIMENTS.md', 'docs/MODEL.md')
 
 
 def main(argv=None):

@@ -1,5 +1,5 @@
 """
-The numbers README.md and docs/EXPERIMENTS.md quote are rendered from the facts (issue 24).
+The numbers README.md, EXPERIMENTS.md and MODEL.md quote come from the facts (issue 24).
 
 Each ``<!-- facts: NAME -->`` block is what analysis/docfacts.py makes of
 analysis/paper.py and docs/reproduction.json: a number retyped by hand, or a fact
@@ -24,10 +24,10 @@ def test_every_facts_block_is_current():
 
 def test_the_docs_quote_every_paper_table_and_the_measured_summaries():
     names = set()
-    for doc in ('README.md', 'docs/EXPERIMENTS.md'):
+    for doc in ('README.md', 'docs/EXPERIMENTS.md', 'docs/MODEL.md'):
         names |= {m.group('name') for m in docfacts.BLOCK.finditer((REPO / doc).read_text())}
     assert names == {'paper.VI', 'paper.VII', 'paper.VIII', 'paper.IX', 'paper.X',
-                     'measured.E1', 'measured.E7'}
+                     'measured.E1', 'measured.E7', 'model.figures'}
 
 
 def test_a_block_follows_its_facts():

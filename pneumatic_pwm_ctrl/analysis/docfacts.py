@@ -3,8 +3,9 @@ The numbers the prose docs quote, rendered from the facts (issue 24: prose from 
 
 A document marks each block of numbers it quotes with ``<!-- facts: NAME -->`` and
 ``<!-- /facts -->``; :func:`render_blocks` rewrites what lies between from
-analysis/paper.py (the paper's tables, copied once) and docs/reproduction.json (what
-the package measured, seed means), so no number is typed twice.
+analysis/paper.py (the paper's tables, copied once), docs/reproduction.json (what
+the package measured, seed means) and the core's defaults (the figures the default
+rig gives), so no number is typed twice.
 ``scripts/gen_doc_facts.py`` writes them, its ``--check`` (a test) fails on a stale one.
 """
 
@@ -81,11 +82,51 @@ def measured_e7(facts):
             f'-{100 * paper.E7_RMS_REDUCTION:.0f} %).\n')
 
 
+def fill_time(rig, p_end, p_start=1e5, step=1e-6):
+    """Return the time (s) supply fills a fixed mid-stroke chamber P from p_start to p_end."""
+    from ..core.plant import flow
+    volume = rig.area_p * rig.stroke / 2 + rig.dead_volume_p
+    gain = rig.polytropic * rig.gas_constant * rig.temperature / volume
+    p, t = p_start, 0.0
+    while p < p_end:
+        p += step * gain * flow.mass_flow(rig.supply_pressure, p, rig.conductance_1,
+                                          rig.critical_ratio, rig.laminar_ratio,
+                                          rig.temperature)
+        t += step
+    return t
+
+
+def model_figures():
+    """Return MODEL.md's paragraph of the figures the default rig gives (s.2, s.3, s.13)."""
+    from ..core.laws.model import ActuatorModel
+    from ..core.laws.stiffness import pneumatic_stiffness
+    from ..core.params import RigParams
+    r = RigParams()
+    model = ActuatorModel(r)
+    lp, _ = model.effective_lengths(0.0)
+    act = model.evaluate(0.0, 0.0, 0.0, 2e5, 2e5)
+    k_pn = pneumatic_stiffness(model, 0.0, 2e5, 2e5)
+    force = max(r.area_p, r.area_n) * (r.supply_pressure - r.exhaust_pressure)
+    return (f'Figures these defaults give (computed with `core.laws.model` and '
+            f'`core.plant.flow`;\nrendered by analysis/docfacts.py): largest force '
+            f'`A (P_S - P_E) = {force:.1f} N`; at mid-stroke\n`L_P = L_N = {lp * 1e3:.1f} mm` '
+            f'({r.stroke / 2 * 1e3:.0f} mm of stroke plus '
+            f'{(lp - r.stroke / 2) * 1e3:.1f} mm of dead volume); at 2 bar / 2 bar\n'
+            f'`b2 = b5 = {act.b2:.0f}`, `b3 = b4 = {act.b3:.0f}`, '
+            f'`b6 = b7 = {act.b2 + act.b4:.0f} m/s^3`; the pneumatic spring\n'
+            f'`K_pn = {k_pn:.0f} N/m` (s.13), a natural frequency `sqrt(K_pn / M) = '
+            f'{(k_pn / r.mass) ** 0.5:.1f} rad/s`;\nfilling a fixed mid-stroke chamber from 1 '
+            f'to 2 bar takes {fill_time(r, 2e5) * 1e3:.1f} ms, to 2.85 bar '
+            f'{fill_time(r, 2.85e5) * 1e3:.1f} ms\n(one to one and a half PWM periods).\n')
+
+
 def render(name, facts):
-    """Return the body of block ``name``: paper.VI .. paper.X, measured.E1, measured.E7."""
+    """Return the body of block ``name``: paper.*, measured.E1, measured.E7, model.figures."""
     kind, _, which = name.partition('.')
     if kind == 'paper':
         return paper_table(which)
+    if name == 'model.figures':
+        return model_figures()
     if kind == 'measured':
         return {'E1': measured_e1, 'E7': measured_e7}[which](facts)
     raise KeyError(f'no facts block {name!r}')
