@@ -45,7 +45,7 @@ class Message(NamedTuple):
     desc: str = ''
 
     @property
-    def qos(self):
+    def qos(self) -> str:
         """Return the QoS class: 'sample' (nodes/common.py data_qos), 'latched' or 'default'."""
         if self.stamp == 'latched':
             return 'latched'
@@ -153,12 +153,12 @@ UNSTAMPED = tuple(m.name for m in MESSAGES.values() if m.actuator and m.stamp ==
 LATCHED = tuple(m.name for m in MESSAGES.values() if m.actuator and m.stamp == 'latched')
 
 
-def labels(topic):
+def labels(topic: str) -> tuple:
     """Return the field labels of ``topic`` in message order."""
     return tuple(f.name for f in MESSAGES[topic].fields)
 
 
-def layout_label(topic):
+def layout_label(topic: str) -> str:
     """Return a multi-array's layout label, e.g. 'state:u,s,f,b6,b7,profile,fault'."""
     m = MESSAGES[topic]
     return f'{m.label}:' + ','.join(labels(topic))

@@ -94,28 +94,29 @@ def select_profile(st, rule, dwell, t, b2, b3, b4, b5, e1):
     return int(st[0])
 
 
-def _duty(u, b2, b3, b4, b5, n_modes, profile):
+def _duty(u: float, b2: float, b3: float, b4: float, b5: float, n_modes: int,
+          profile: int) -> list:
     out = np.zeros(9)
     duty_into(out, float(u), float(b2), float(b3), float(b4), float(b5), n_modes, profile)
     return out.tolist()
 
 
-def duty_3mode(u):
+def duty_3mode(u: float) -> list:
     """Table II: u in [-1, 0] mixes M7/M1, u in [0, 1] mixes M1/M6."""
     return _duty(u, 0.0, 0.0, 0.0, 0.0, 3, PRESSURISING)
 
 
-def duty_pressurising(u, b2, b3, b4, b5):
+def duty_pressurising(u: float, b2: float, b3: float, b4: float, b5: float) -> list:
     """Table III (5-mode and 7-mode pressurising): gamma_2 = b2/b6, gamma_5 = b5/b7."""
     return _duty(u, b2, b3, b4, b5, 5, PRESSURISING)
 
 
-def duty_venting(u, b2, b3, b4, b5):
+def duty_venting(u: float, b2: float, b3: float, b4: float, b5: float) -> list:
     """Table IV (7-mode venting): gamma_4 = b4/b6, gamma_3 = b3/b7."""
     return _duty(u, b2, b3, b4, b5, 7, VENTING)
 
 
-def duty_map(u, act, n_modes, profile=PRESSURISING):
+def duty_map(u: float, act, n_modes: int, profile: int = PRESSURISING) -> list:
     """D for ``n_modes`` in {3, 5, 7}; ``profile`` only matters for 7 modes."""
     return _duty(u, act.b2, act.b3, act.b4, act.b5, n_modes, profile)
 
@@ -133,16 +134,16 @@ class ProfileSelector:
 
     RULES = RULES
 
-    def __init__(self, rule='max_b', dwell=0.01):
+    def __init__(self, rule: str = 'max_b', dwell: float = 0.01):
         self.state = np.array([float(VENTING if rule == 'venting' else PRESSURISING), 0.0, 0.0])
         self.set_rule(rule, dwell)
 
     @property
-    def profile(self):
+    def profile(self) -> int:
         """Return the profile in force (PRESSURISING or VENTING)."""
         return int(self.state[0])
 
-    def set_rule(self, rule, dwell):
+    def set_rule(self, rule: str, dwell: float) -> None:
         """Change the rule and the dwell (s); the profile in force stays."""
         if rule not in self.RULES:
             raise ValueError(f'unknown profile rule {rule!r}: use one of {self.RULES}')
@@ -152,11 +153,12 @@ class ProfileSelector:
         if rule in ('pressurising', 'venting'):
             self.state[0] = VENTING if rule == 'venting' else PRESSURISING
 
-    def update(self, t, act):
+    def update(self, t: float, act) -> int:
         """Return the profile in force at time t (changes at most once per dwell)."""
         return self.update_from(t, act.b2, act.b3, act.b4, act.b5, act.e1)
 
-    def update_from(self, t, b2, b3, b4, b5, e1):
+    def update_from(self, t: float, b2: float, b3: float, b4: float, b5: float,
+                    e1: float) -> int:
         """Return the profile in force at time t from b2..b5 (m/s^3) and E1 (Pa)."""
         return select_profile(self.state, self.rule_code, float(self.dwell), float(t),
                               float(b2), float(b3), float(b4), float(b5), float(e1))

@@ -90,29 +90,29 @@ class ActuatorModel:
         self.vector = np.zeros(_NMODEL)
         self.set_params(params or RigParams())
 
-    def set_params(self, params: RigParams):
+    def set_params(self, params: RigParams) -> None:
         """Take the model's rig description (the rig with model overrides resolved)."""
         self.params = params.validate()
         model_vector(self.params, self.vector)
 
-    def effective_lengths(self, y):
+    def effective_lengths(self, y: float) -> tuple:
         """L_P = V_P / A_P and L_N = V_N / A_N with dead volumes, y clamped to the stroke."""
         m = self.vector
         half = m[_HALF]
         y = min(max(y, -half), half)
         return (float(half + y + m[_LP0]), float(half - y + m[_LN0]))
 
-    def evaluate(self, y, yd, ydd, p_p, p_n):
+    def evaluate(self, y: float, yd: float, ydd: float, p_p: float, p_n: float) -> Actuation:
         """Return Actuation(b2, b3, b4, b5, f, E1) at position y (m), y' (m/s), y'' (m/s^2)."""
         return Actuation(*evaluate_model(self.vector, float(y), float(yd), float(ydd),
                                          float(p_p), float(p_n)))
 
-    def actuator_force(self, p_p, p_n):
+    def actuator_force(self, p_p: float, p_n: float) -> float:
         """Return the actuator force tau = A_P P_P - A_N P_N - (A_P - A_N) P_atm (N)."""
         return float(model_actuator_force(self.vector, float(p_p), float(p_n)))
 
 
-def mode_jerks(act: Actuation):
+def mode_jerks(act: Actuation) -> tuple:
     """Return the nine mode jerks f_i = f + (-1)^i b_i (eq. (3)), index i - 1."""
     b2, b3, b4, b5, f = act.b2, act.b3, act.b4, act.b5, act.f
     b6, b7 = b2 + b4, b3 + b5

@@ -30,7 +30,7 @@ _CPOS, _CACC, _ACC_FILTERED, _FORCE_BALANCE = 0, 5, 10, 11
 _NCOEF = 12
 
 
-def butter2_lowpass(fc, fs):
+def butter2_lowpass(fc: float, fs: float) -> tuple:
     """
     Return (b0, b1, b2, a1, a2) of the 2nd-order Butterworth low-pass (a0 = 1).
 
@@ -110,16 +110,16 @@ class Butterworth2:
     without numba): it runs compiled once a law or a plant in its process compiled them.
     """
 
-    def __init__(self, fc, fs):
+    def __init__(self, fc: float, fs: float):
         self.b0, self.b1, self.b2, self.a1, self.a2 = butter2_lowpass(fc, fs)
         self._c = np.array([self.b0, self.b1, self.b2, self.a1, self.a2])
         self._st = np.zeros(_FILTER_STATE)
 
-    def reset(self, x):
+    def reset(self, x: float) -> None:
         """Set the state to the steady state for a constant input x."""
         filter_reset(self._st, 0, self._c, 0, float(x))
 
-    def __call__(self, x):
+    def __call__(self, x: float) -> float:
         """Filter one sample; the first sample primes the filter at steady state."""
         return float(filter_step(self._st, 0, self._c, 0, float(x)))
 
@@ -130,7 +130,7 @@ class Differentiator:
     def __init__(self):
         self._st = np.zeros(_DIFF_STATE)
 
-    def __call__(self, t, x):
+    def __call__(self, t: float, x: float) -> float:
         """Return the derivative estimate at time t."""
         return float(diff_step(self._st, 0, float(t), float(x)))
 
@@ -146,7 +146,7 @@ class StateEstimator:
     are arrays for the kernel :func:`estimate` (the model's own vector is read live).
     """
 
-    def __init__(self, params: EstimatorParams, model, sample_rate):
+    def __init__(self, params: EstimatorParams, model, sample_rate: float):
         self.params = params.validate()
         self.model = model
         compile_kernels()
@@ -159,7 +159,8 @@ class StateEstimator:
         self.coefficients = c
         self.state = np.zeros(_NEST)
 
-    def __call__(self, t, y, p_p, p_n, f_load):
+    def __call__(self, t: float, y: float, p_p: float, p_n: float,
+                 f_load: float) -> tuple:
         """Return (y', y'') estimates at time t from y (m), pressures (Pa), load (N)."""
         v, a = estimate(self.state, self.coefficients, self.model.vector, float(t), float(y),
                         float(p_p), float(p_n), float(f_load))

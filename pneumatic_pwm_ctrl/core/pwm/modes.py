@@ -6,6 +6,8 @@ of the 16 valve combinations open supply and exhaust of one chamber together; th
 are never commanded and :func:`is_forbidden` names them.
 """
 
+from typing import Sequence
+
 #: U1..U4 per mode M1..M9 (U1 supply->P, U2 P->exhaust, U3 supply->N, U4 N->exhaust).
 MODE_VALVES = (
     (0, 0, 0, 0),  # M1 close / close
@@ -29,25 +31,25 @@ MODE_SETS = {
     9: (1, 2, 3, 4, 5, 6, 7, 8, 9),
 }
 
-_BY_VALVES = {v: i + 1 for i, v in enumerate(MODE_VALVES)}
+_BY_VALVES: dict[tuple, int] = {v: i + 1 for i, v in enumerate(MODE_VALVES)}
 
 
-def valves_of(mode):
+def valves_of(mode: int) -> tuple:
     """Valve states (U1, U2, U3, U4) of mode number 1..9."""
     return MODE_VALVES[mode - 1]
 
 
-def mode_of(valves):
+def mode_of(valves: Sequence[int]) -> int:
     """Mode number 1..9 of a valve tuple, or 0 if the combination is forbidden."""
     return _BY_VALVES.get(tuple(int(u) for u in valves), 0)
 
 
-def is_forbidden(valves):
+def is_forbidden(valves: Sequence[int]) -> bool:
     """Tell whether supply and exhaust of one chamber are open together (U1&U2, U3&U4)."""
     u1, u2, u3, u4 = valves
     return bool((u1 and u2) or (u3 and u4))
 
 
-def switches_between(a, b):
+def switches_between(a: Sequence[int], b: Sequence[int]) -> int:
     """Count the valves that change state going from valve tuple a to b."""
     return sum(1 for x, y in zip(a, b) if bool(x) != bool(y))

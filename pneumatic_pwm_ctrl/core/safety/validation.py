@@ -10,11 +10,12 @@ gone quiet for longer than its timeout (time is an argument).
 """
 
 import math
+from typing import Optional, Sequence
 
 from ..pwm.modes import is_forbidden
 
 
-def finite(*values):
+def finite(*values: float) -> bool:
     """Tell whether every value is a finite float."""
     for v in values:
         if not math.isfinite(v):
@@ -22,7 +23,7 @@ def finite(*values):
     return True
 
 
-def check_duty(data):
+def check_duty(data: Sequence[float]) -> str:
     """Return '' if ``data`` is a valid duty 9-vector, else the reason."""
     if len(data) != 9:
         return f'duty_cycle needs 9 values, got {len(data)}'
@@ -38,7 +39,7 @@ def check_duty(data):
     return ''
 
 
-def check_valves(data):
+def check_valves(data: Sequence[int]) -> str:
     """Return '' if ``data`` is a valid, allowed U1..U4 command, else the reason."""
     if len(data) != 4:
         return f'valve_command needs 4 values, got {len(data)}'
@@ -53,11 +54,11 @@ def check_valves(data):
 class Watchdog:
     """Expire when no input arrived for longer than ``timeout`` seconds."""
 
-    def __init__(self, timeout):
+    def __init__(self, timeout: float):
         if not timeout > 0:
             raise ValueError(f'watchdog timeout must be > 0 s, got {timeout}')
         self.timeout = timeout
-        self.last = None
+        self.last: Optional[float] = None
 
     def feed(self, t):
         """Record an input at time t (s)."""
