@@ -27,7 +27,7 @@ def test_the_docs_quote_every_paper_table_and_the_measured_summaries():
     for doc in ('README.md', 'docs/EXPERIMENTS.md', 'docs/MODEL.md'):
         names |= {m.group('name') for m in docfacts.BLOCK.finditer((REPO / doc).read_text())}
     assert names == {'paper.VI', 'paper.VII', 'paper.VIII', 'paper.IX', 'paper.X',
-                     'measured.E1', 'measured.E7', 'model.figures'}
+                     'measured.E1', 'measured.E7', 'model.figures', 'bench.law_step'}
 
 
 def test_a_block_follows_its_facts():

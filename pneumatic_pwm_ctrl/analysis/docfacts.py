@@ -4,17 +4,19 @@ The numbers the prose docs quote, rendered from the facts (issue 24: prose from 
 A document marks each block of numbers it quotes with ``<!-- facts: NAME -->`` and
 ``<!-- /facts -->``; :func:`render_blocks` rewrites what lies between from
 analysis/paper.py (the paper's tables, copied once), docs/reproduction.json (what
-the package measured, seed means) and the core's defaults (the figures the default
-rig gives), so no number is typed twice.
+the package measured, seed means), a bench's JSON in docs/ and the core's defaults
+(the figures the default rig gives), so no number is typed twice.
 ``scripts/gen_doc_facts.py`` writes them, its ``--check`` (a test) fails on a stale one.
 """
 
 import json
+from pathlib import Path
 import re
 
 from . import paper
 
 LAWS = paper.CONTROLLERS
+DOCS_DIR = Path(__file__).resolve().parents[2] / 'docs'
 BLOCK = re.compile(r'(<!-- facts: (?P<name>[\w.@-]+) -->\n)(?P<body>.*?)(<!-- /facts -->)', re.S)
 
 
@@ -120,6 +122,37 @@ def model_figures():
             f'{fill_time(r, 2.85e5) * 1e3:.1f} ms\n(one to one and a half PWM periods).\n')
 
 
+def law_step(path):
+    """Return the README's sentence of docs/law_step.json (bench/law_step.py, before/after)."""
+    with open(path, encoding='utf-8') as f:
+        runs = json.load(f)
+
+    def span(side, law, key):
+        vals = sorted(v['laws'][law][key] for k, v in runs.items() if k.startswith(side))
+        low, high = f'{vals[0]:.1f}', f'{vals[-1]:.1f}'
+        return low if low == high else f'{low}-{high}'
+
+    def p99_range(laws):
+        vals = sorted(v['laws'][law]['p99_us'] for k, v in runs.items()
+                      if k.startswith('after') for law in laws)
+        return f'{vals[0]:.1f}-{vals[-1]:.1f}'
+
+    def rtf(side):
+        vals = sorted(v['offline_E1_MBC7_rtf_median'] for k, v in runs.items()
+                      if k.startswith(side))
+        return f'{vals[0]:.0f}' if round(vals[0]) == round(vals[-1]) else \
+            f'{vals[0]:.0f}-{vals[-1]:.0f}'
+
+    n = sum(1 for k in runs if k.startswith('after'))
+    return (f'({n} alternated runs each, before and after): MBC7 median\n'
+            f'{span("before", "MBC7", "median_us")} -> {span("after", "MBC7", "median_us")} us, '
+            f'p99 {span("before", "MBC7", "p99_us")} -> {span("after", "MBC7", "p99_us")} us; '
+            f'MBC3/5 and SC3/SC7 p99 now\n{p99_range(("MBC3", "MBC5", "SC3", "SC7"))} us, '
+            f'the force law {span("after", "FORCE7", "p99_us")} us, MBC9 '
+            f'{span("after", "MBC9", "p99_us")} us (its stiffness map is\nstill Python); '
+            f'offline E1 MBC7 {rtf("before")}x -> {rtf("after")}x real time in the same runs.\n')
+
+
 def render(name, facts):
     """Return the body of block ``name``: paper.*, measured.E1, measured.E7, model.figures."""
     kind, _, which = name.partition('.')
@@ -127,6 +160,8 @@ def render(name, facts):
         return paper_table(which)
     if name == 'model.figures':
         return model_figures()
+    if name == 'bench.law_step':
+        return law_step(DOCS_DIR / 'law_step.json')
     if kind == 'measured':
         return {'E1': measured_e1, 'E7': measured_e7}[which](facts)
     raise KeyError(f'no facts block {name!r}')
