@@ -42,11 +42,14 @@ measures what that does to a soft hand).
 
 from typing import Optional
 
-from .mapping import PRESSURISING, ProfileSelector
-from .model import ActuatorModel
+import numpy as np
+
+from .mapping import PRESSURISING, ProfileSelector, select_profile
+from .model import (_MASS, _PE, _PS, ActuatorModel, evaluate_model,
+                    model_actuator_force)
 from .position import ControlOutput, one_hot, region_mode
-from .signals import Butterworth2, Differentiator
-from .._jit import compile_kernels
+from .signals import Butterworth2, diff_step, Differentiator, filter_step
+from .._jit import compile_kernels, kernel
 from ..params import ForceParams, RigParams
 
 
@@ -89,6 +92,65 @@ def force_steps(model: ActuatorModel, y, p_p, p_n, open_time):
             6: m * (act.b2 + act.b4), 7: m * (act.b3 + act.b5)}
 
 
+# The force law's gains as the kernels' vector (ForceController.gains): w_f, w_f^2, xi,
+# the force source (1: load cell), the band rule (1: force_step), the s_f step gain,
+# the band margin, the fixed bands epsilon and beta (N), the one-sample open time (s).
+(_OMEGA, _OMEGA2, _XI, _FROM_LOAD_CELL, _SIZED, _GAIN, _MARGIN, _EPSILON, _BETA, _OPEN,
+ _NFORCE) = range(11)
+
+
+@kernel
+def force_bands(m, g, y, p_p, p_n, profile, n_modes):
+    """
+    Return (eps, beta) in N (ForceController.bands): fixed, or sized by the force steps.
+
+    The force step of an isolated one-sample pulse of mode i is M b_i t_open ((B3) with
+    the piston at rest, force_steps); eps = max(epsilon, g dtau_inner / 2), beta =
+    max(beta, g dtau_full - eps, eps), g = band_margin x the s_f step gain.
+    """
+    if g[_SIZED] == 0.0:
+        return g[_EPSILON], g[_BETA]
+    b2, b3, b4, b5, _, _ = evaluate_model(m, y, 0.0, 0.0, p_p, p_n)
+    mo = m[_MASS] * g[_OPEN]
+    full = max(mo * (b2 + b4), mo * (b3 + b5))
+    if n_modes == 3:
+        inner = full
+    elif profile == PRESSURISING:
+        inner = max(mo * b2, mo * b5)
+    else:
+        inner = max(mo * b3, mo * b4)
+    gain = g[_MARGIN] * g[_GAIN]
+    eps = max(g[_EPSILON], 0.5 * gain * inner)
+    beta = max(g[_BETA], max(gain * full - eps, eps))
+    return eps, beta
+
+
+@kernel
+def force_step(filt, coef, d1, d2, m, sel, g, t, y, p_p, p_n, force, tau_d, n_modes, rule,
+               dwell):
+    """
+    One sample of the master's force law (App. A, (B1) corrected, Table XII).
+
+    Return (mode, s_f, e_f, profile, eps, beta): the force error filtered, its two
+    backward differences, s_f = e'' / w_f^2 + 2 xi e' / w_f + e, the E1 profile rule
+    (7 modes) and the bands, then the region of s_f.
+    """
+    if g[_FROM_LOAD_CELL] != 0.0:
+        tau = -force       # force the piston exerts on the hand (-tau_h, Sec. V-C)
+    else:
+        tau = model_actuator_force(m, p_p, p_n)
+    ef = filter_step(filt, 0, coef, 0, tau - tau_d)
+    ef1 = diff_step(d1, 0, t, ef)
+    ef2 = diff_step(d2, 0, t, ef1)
+    s = ef2 / g[_OMEGA2] + 2 * g[_XI] * ef1 / g[_OMEGA] + ef       # (B1), corrected
+    e1 = (m[_PS] + m[_PE]) - (p_p + p_n)                          # (B4)
+    profile = PRESSURISING
+    if n_modes == 7:
+        profile = select_profile(sel, rule, dwell, t, 0.0, 0.0, 0.0, 0.0, e1)
+    eps, beta = force_bands(m, g, y, p_p, p_n, profile, n_modes)
+    return region_mode(s, eps, beta, n_modes, profile), s, ef, profile, eps, beta
+
+
 class ForceController:
     """Master force switching law for 3 or 7 modes; one mode per sample."""
 
@@ -109,6 +171,7 @@ class ForceController:
         self._d1 = Differentiator()
         self._d2 = Differentiator()
         self.selector = ProfileSelector('E1')
+        self.gains = np.zeros(_NFORCE)
         self.set_params(force=params, model=self.model.params)
 
     def set_params(self, force: Optional[ForceParams] = None, model: Optional[RigParams] = None):
@@ -129,29 +192,22 @@ class ForceController:
             self.model.set_params(model)
             self.open_time = pulse_open_time(1.0 / self.sample_rate, model.opening_delay,
                                              model.closing_delay)
+        p, g = self.params, self.gains
+        g[_OMEGA], g[_OMEGA2], g[_XI] = p.omega, p.omega ** 2, p.xi
+        g[_FROM_LOAD_CELL], g[_SIZED] = float(self._from_load_cell), float(self._sized)
+        g[_GAIN], g[_MARGIN] = self.gain, p.band_margin
+        g[_EPSILON], g[_BETA], g[_OPEN] = p.epsilon, p.beta, self.open_time
 
     def bands(self, y, p_p, p_n, profile):
         """
         Return (eps, beta) in N for the measured state (``force.band_rule``).
 
         'fixed': force.epsilon, force.beta.  'force_step': sized by the force step per
-        sample of the inner and the full action (module docstring).
+        sample of the inner and the full action (module docstring; kernel force_bands).
         """
-        p = self.params
-        if not self._sized:
-            return p.epsilon, p.beta
-        st = force_steps(self.model, y, p_p, p_n, self.open_time)
-        full = max(st[6], st[7])
-        if self.n_modes == 3:
-            inner = full
-        elif profile == PRESSURISING:
-            inner = max(st[2], st[5])
-        else:
-            inner = max(st[3], st[4])
-        g = p.band_margin * self.gain
-        eps = max(p.epsilon, 0.5 * g * inner)
-        beta = max(p.beta, g * full - eps, eps)
-        return eps, beta
+        eps, beta = force_bands(self.model.vector, self.gains, float(y), float(p_p),
+                                float(p_n), int(profile), self.n_modes)
+        return float(eps), float(beta)
 
     def step(self, t, meas, tau_d):
         """
@@ -162,21 +218,11 @@ class ForceController:
         e_f = -tau_h - tau_e of Sec. V-C); 'pressures' uses the actuator force
         tau = A_P P_P - A_N P_N - (A_P - A_N) P_atm (App. A, tau' = M y''').
         """
-        p = self.params
-        if self._from_load_cell:
-            tau = -meas.force      # force the piston exerts on the hand (-tau_h, Sec. V-C)
-        else:
-            tau = self.model.actuator_force(meas.p_p, meas.p_n)
-        ef = self._filter(tau - tau_d)
-        ef1 = self._d1(t, ef)
-        ef2 = self._d2(t, ef1)
-        s = ef2 / p.omega ** 2 + 2 * p.xi * ef1 / p.omega + ef       # (B1), corrected
-        pp, pn = meas.p_p, meas.p_n
-        mp = self.model.params
-        e1 = (mp.supply_pressure + mp.exhaust_pressure) - (pp + pn)  # (B4)
-        profile = PRESSURISING
-        if self.n_modes == 7:
-            profile = self.selector.update_from(t, 0.0, 0.0, 0.0, 0.0, e1)   # rule E1
-        self.epsilon, self.beta = self.bands(meas.y, pp, pn, profile)
-        mode = region_mode(s, self.epsilon, self.beta, self.n_modes, profile)  # Table XII
-        return ControlOutput(one_hot(mode), 0.0, s, ef, 0.0, 0.0, profile)
+        mode, s, ef, profile, eps, beta = force_step(
+            self._filter._st, self._filter._c, self._d1._st, self._d2._st, self.model.vector,
+            self.selector.state, self.gains, float(t), float(meas.y), float(meas.p_p),
+            float(meas.p_n), float(meas.force), float(tau_d), self.n_modes,
+            self.selector.rule_code, float(self.selector.dwell))
+        self.epsilon, self.beta = float(eps), float(beta)
+        return ControlOutput(one_hot(int(mode)), 0.0, float(s), float(ef), 0.0, 0.0,
+                             int(profile))

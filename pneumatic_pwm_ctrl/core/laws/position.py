@@ -243,6 +243,7 @@ class MBCController:
         return ControlOutput(self._duty.tolist(), u, s, f, b6, b7, int(profile))
 
 
+@kernel
 def region_mode(s, eps, beta, n_modes, profile):
     """
     Mode for switching variable s by the regions of Table XII (positive s -> M7 side).
