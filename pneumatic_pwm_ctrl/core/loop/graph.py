@@ -97,6 +97,20 @@ RUN_END_PUB = pub('/run_end')
 RUN_END_SUB = sub('/run_end')
 TRANSITION_TOPIC = Topic('~/transition_event', 'lifecycle_msgs/msg/TransitionEvent', 'pub',
                          'on each lifecycle transition', 'lifecycle node')
+
+#: The sensor topics of one actuator sample: the offline runner passes them as one
+#: core Measurement (signal ``<ns>/sensors``), a node receives them as four messages.
+SENSOR_TOPICS = ('pressure_p', 'pressure_n', 'load_cell', 'joint_states')
+
+
+def controller_topics(reference, *extra):
+    """Return a controller's endpoints: the four sensors, its ``reference``, then its outputs."""
+    sensors = SENSOR_TOPICS[-1:] + SENSOR_TOPICS[:-1]      # joint_states first
+    return ([sub(t) for t in sensors] + [sub(reference), *extra]
+            + [pub('duty_cycle'), pub('controller_state', 'publish_state'), RUN_END_SUB,
+               DIAG_TOPIC])
+
+
 AUTO_ARM_SIM = Param('auto_arm', True, 'arm (lifecycle activate) by itself at the first '
                      'plausible sensor sample (core.safety.arming.arm_check)', True)
 AUTO_ARM_RIG = Param('auto_arm', False, 'arm (lifecycle activate) by itself at the first '
@@ -165,18 +179,7 @@ NODES = {
             Param('publish_state', True, 'publish controller_state (law internals)', False),
             SIMULATED_PLANT,
         ],
-        'topics': [
-            sub('joint_states'),
-            sub('pressure_p'),
-            sub('pressure_n'),
-            sub('load_cell'),
-            sub('reference'),
-            sub('stiffness_setpoint'),
-            pub('duty_cycle'),
-            pub('controller_state', 'publish_state'),
-            RUN_END_SUB,
-            DIAG_TOPIC,
-        ],
+        'topics': controller_topics('reference', sub('stiffness_setpoint')),
     },
     'force_controller': {
         'summary': 'master force switching law, 3 or 7 modes (one mode per sample)',
@@ -186,17 +189,7 @@ NODES = {
             Param('publish_state', True, 'publish controller_state (law internals)', False),
             SIMULATED_PLANT,
         ],
-        'topics': [
-            sub('joint_states'),
-            sub('pressure_p'),
-            sub('pressure_n'),
-            sub('load_cell'),
-            sub('force_reference'),
-            pub('duty_cycle'),
-            pub('controller_state', 'publish_state'),
-            RUN_END_SUB,
-            DIAG_TOPIC,
-        ],
+        'topics': controller_topics('force_reference'),
     },
     'pwm_scheduler': {
         'summary': 'duty-cycle vector -> valve states per slot (core.pwm.scheduler.PwmScheduler)',
@@ -435,10 +428,6 @@ def node_param_names(node):
         names.extend(n for n, *_ in group_params(g))
     return sorted(set(names) | set(BUILTIN_PARAMS))
 
-
-#: The sensor topics of one actuator sample: the offline runner passes them as one
-#: core Measurement (signal ``<ns>/sensors``), a node receives them as four messages.
-SENSOR_TOPICS = ('pressure_p', 'pressure_n', 'load_cell', 'joint_states')
 
 #: Per-sample data flow of each node kind: (output topic, input topics, block method).
 #: Topic names are relative to the node's namespace, as in NODES (a test checks that
