@@ -26,6 +26,8 @@ position gives the same keys prefixed ``true_`` (offline runs only).
   actuator; :func:`control_result` says whether the run is a control result at all.
 """
 
+from typing import Optional
+
 import numpy as np
 
 
@@ -50,13 +52,13 @@ TELEOP_POSITION_KEYS = ('position_rms_mm', 'position_rms_free_mm', 'position_rms
 RUN_KEYS = ('simulated_s', 'wall_s')
 
 
-def rms(e):
+def rms(e: np.ndarray) -> float:
     """Root mean square of an array."""
     e = np.asarray(e, dtype=float)
     return float(np.sqrt(np.mean(e * e))) if e.size else float('nan')
 
 
-def switch_counts(valves):
+def switch_counts(valves: np.ndarray) -> np.ndarray:
     """Switches per valve for an (N, 4) array of valve states (starting from closed)."""
     v = np.asarray(valves, dtype=np.int16)
     if v.size == 0:
@@ -65,17 +67,18 @@ def switch_counts(valves):
     return (first + np.abs(np.diff(v, axis=0)).sum(axis=0)).astype(int)
 
 
-def total_switches(valves):
+def total_switches(valves: np.ndarray) -> int:
     """Total valve switches of all four valves."""
     return int(switch_counts(valves).sum())
 
 
-def tnss(valves, duration):
+def tnss(valves: np.ndarray, duration: float) -> float:
     """Total number of switches per second (Hz)."""
     return total_switches(valves) / duration if duration > 0 else float('nan')
 
 
-def step_segments(t, ref_y, min_step=1e-6, y0=None):
+def step_segments(t: np.ndarray, ref_y: np.ndarray, min_step: float = 1e-6,
+                  y0: Optional[float] = None) -> list:
     """
     Return [(start, end, from_level, to_level)] index ranges of the steps in ref_y.
 
@@ -88,11 +91,11 @@ def step_segments(t, ref_y, min_step=1e-6, y0=None):
     segs = [(int(a), int(b), float(ref_y[a - 1]), float(ref_y[a]))
             for a, b in zip(bounds[:-1], bounds[1:])]
     if y0 is not None and len(ref_y) and abs(ref_y[0] - y0) > min_step:
-        segs.insert(0, (0, bounds[0], float(y0), float(ref_y[0])))
+        segs.insert(0, (0, int(bounds[0]), float(y0), float(ref_y[0])))
     return segs
 
 
-def overshoots(t, y, ref_y):
+def overshoots(t: np.ndarray, y: np.ndarray, ref_y: np.ndarray) -> list:
     """Overshoot (m, >= 0) after each step: max of (y - level) * sign(step)."""
     y = np.asarray(y)
     out = []
@@ -102,7 +105,8 @@ def overshoots(t, y, ref_y):
     return out
 
 
-def steady_transient_split(t, y, ref_y, valves, band_fraction=0.1, hold=0.2):
+def steady_transient_split(t: np.ndarray, y: np.ndarray, ref_y: np.ndarray, valves: np.ndarray,
+                           band_fraction: float = 0.1, hold: float = 0.2) -> dict:
     """Tables VII-VIII metrics with the rule of the module docstring."""
     t = np.asarray(t)
     e = np.asarray(y) - np.asarray(ref_y)
@@ -136,7 +140,7 @@ def steady_transient_split(t, y, ref_y, valves, band_fraction=0.1, hold=0.2):
     }
 
 
-def settles(t, y, ref_y, band):
+def settles(t: np.ndarray, y: np.ndarray, ref_y: np.ndarray, band: float) -> list:
     """For each step, True if |e| ends inside ``band`` (m) and stays until the next step."""
     e = np.asarray(y) - np.asarray(ref_y)
     res = []
@@ -146,7 +150,8 @@ def settles(t, y, ref_y, band):
     return res
 
 
-def tracking_metrics(t, y, ref_y, amplitude, prefix=''):
+def tracking_metrics(t: np.ndarray, y: np.ndarray, ref_y: np.ndarray, amplitude: float,
+                     prefix: str = '') -> dict:
     """
     Return rms_mm, rms_percent, overshoot_mm (mean over steps), max_overshoot_mm of y.
 
@@ -163,18 +168,19 @@ def tracking_metrics(t, y, ref_y, amplitude, prefix=''):
     }
 
 
-def switching_metrics(valves, duration):
+def switching_metrics(valves: np.ndarray, duration: float) -> dict:
     """Return tnss_hz and total_switches of an (N, 4) valve series lasting duration s."""
     return {'tnss_hz': tnss(valves, duration), 'total_switches': total_switches(valves)}
 
 
-def sample_duration(t):
+def sample_duration(t: np.ndarray) -> float:
     """Return the time a series of samples t covers: N sample periods."""
     t = np.asarray(t)
     return float(t[-1] - t[0] + (t[1] - t[0])) if len(t) > 1 else 0.0
 
 
-def position_metrics(t, y, ref_y, valves, amplitude, y_true=None):
+def position_metrics(t: np.ndarray, y: np.ndarray, ref_y: np.ndarray, valves: np.ndarray,
+                     amplitude: float, y_true: Optional[np.ndarray] = None) -> dict:
     """
     Compute the runner's keys from the measured position y (module docstring).
 
@@ -189,7 +195,7 @@ def position_metrics(t, y, ref_y, valves, amplitude, y_true=None):
     return out
 
 
-def amplitude_from_reference(ref_y):
+def amplitude_from_reference(ref_y: np.ndarray) -> float:
     """
     Return the amplitude (m) a reference implies: the median step size if it jumps.
 
@@ -210,7 +216,9 @@ def amplitude_from_reference(ref_y):
     return float(np.ptp(ref_y) / 2)
 
 
-def rest_metrics(t, y, ref_y, valves=None, window=1.0, reach_fraction=0.1):
+def rest_metrics(t: np.ndarray, y: np.ndarray, ref_y: np.ndarray,
+                 valves: Optional[np.ndarray] = None, window: float = 1.0,
+                 reach_fraction: float = 0.1) -> dict:
     """
     Return the error at rest after each step: reached, bounded, drifting.
 
@@ -261,7 +269,8 @@ def rest_metrics(t, y, ref_y, valves=None, window=1.0, reach_fraction=0.1):
 VIBRATION_CUTOFF_HZ = 5.0
 
 
-def highpass_rms(x, dt, cutoff=VIBRATION_CUTOFF_HZ, order=4):
+def highpass_rms(x: np.ndarray, dt: float, cutoff: float = VIBRATION_CUTOFF_HZ,
+                 order: int = 4) -> float:
     """
     Return the RMS of x above ``cutoff`` Hz: zero-phase Butterworth high-pass, then RMS.
 
@@ -276,7 +285,8 @@ def highpass_rms(x, dt, cutoff=VIBRATION_CUTOFF_HZ, order=4):
     return rms(highpass(x, dt, cutoff, order))
 
 
-def highpass(x, dt, cutoff=VIBRATION_CUTOFF_HZ, order=4):
+def highpass(x: np.ndarray, dt: float, cutoff: float = VIBRATION_CUTOFF_HZ,
+             order: int = 4) -> np.ndarray:
     """Return x high-passed as in :func:`highpass_rms` (the signal, not its RMS)."""
     from scipy.signal import butter, sosfiltfilt
     x = np.asarray(x, dtype=float)
@@ -284,7 +294,7 @@ def highpass(x, dt, cutoff=VIBRATION_CUTOFF_HZ, order=4):
     return sosfiltfilt(sos, x - x.mean())
 
 
-def teleop_metrics(t, master, slave, wall_position):
+def teleop_metrics(t: np.ndarray, master: dict, slave: dict, wall_position: float) -> dict:
     """
     Return the metrics of a force-position teleoperation run (E7) from plain arrays.
 
@@ -343,7 +353,8 @@ def teleop_metrics(t, master, slave, wall_position):
     }
 
 
-def teleop_truth_metrics(t, master, slave, wall_position):
+def teleop_truth_metrics(t: np.ndarray, master: dict, slave: dict,
+                         wall_position: float) -> dict:
     """Return ``true_<key>`` of TELEOP_POSITION_KEYS from the true positions ``y_true``."""
     truth = teleop_metrics(t, dict(master, y=master['y_true']), dict(slave, y=slave['y_true']),
                            wall_position)
@@ -358,7 +369,7 @@ SAFE_STATE_LIMIT_PERCENT = 1.0
 SAFE_STATE_KEYS = ('safe_state_s', 'safe_state_percent', 'safe_state_trips', 'first_trip_s')
 
 
-def safe_state_metrics(fault, dt, prefix=''):
+def safe_state_metrics(fault: np.ndarray, dt: float, prefix: str = '') -> dict:
     """
     Return the safe-state keys of one actuator from its per-sample fault codes.
 
@@ -380,7 +391,7 @@ def safe_state_metrics(fault, dt, prefix=''):
     }
 
 
-def safe_state_causes(fault, dt):
+def safe_state_causes(fault: np.ndarray, dt: float) -> dict:
     """
     Return {cause: seconds} of the safe-state samples of one actuator, by cause.
 
@@ -393,7 +404,7 @@ def safe_state_causes(fault, dt):
             for c, n in zip(codes, counts) if c != 0}
 
 
-def control_result(metrics):
+def control_result(metrics: dict) -> Optional[bool]:
     """
     Tell whether a run's metrics are a control result (see SAFE_STATE_LIMIT_PERCENT).
 
@@ -406,7 +417,7 @@ def control_result(metrics):
     return all(v <= SAFE_STATE_LIMIT_PERCENT for v in shares)
 
 
-def report_keys(kind, true=False):
+def report_keys(kind: str, true: bool = False) -> tuple:
     """
     Return the metric keys a run of ``kind`` ('position' | 'teleop') reports, in order.
 

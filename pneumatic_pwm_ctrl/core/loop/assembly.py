@@ -22,13 +22,17 @@ Variants (the ablations) pass their own plant class in ``factories``; nothing he
 reads a global.
 """
 
+from typing import Optional, Sequence
+
 from ..experiments.references import make_reference
 from ..experiments.scenarios import make_disturbance
 from ..laws import registry as laws
 from ..laws.controllers import make_position_controller
 from ..laws.force import ForceController
 from ..laws.position import uses_pwm
+from ..params import RigParams
 from ..plant.cylinder import PneumaticPlant
+from ..plant.measurement import Measurement
 from ..pwm.scheduler import make_scheduler
 from ..safety.arming import Arming
 from ..safety.guard import (FAULT_CODES, GuardedLaw, ReturnDrive, SAFE_OUTPUT, soft_limit_recovery,
@@ -37,7 +41,7 @@ from ..teleop.link import TeleopLink
 from ..teleop.operator import HandImpedance, OperatorIntent
 
 
-def model_rig(groups):
+def model_rig(groups: dict) -> RigParams:
     """Return the controller side's rig: ``rig`` with the ``model`` overrides applied."""
     return groups['model'].resolve(groups['rig'])
 
@@ -48,7 +52,7 @@ class Block:
     def __init__(self, groups):
         self.groups = groups
 
-    def set_params(self, changes):
+    def set_params(self, changes: dict) -> None:
         """Take changed groups ({name: ParamSet}) while running."""
         changes = {g: v for g, v in changes.items() if g in self.groups}
         self.groups.update(changes)
@@ -80,14 +84,15 @@ class PlantBlock(Block):
         self.arming = arming or None
         self.observe_arming = observe_arming and self.arming is not None
 
-    def sample(self, t):
+    def sample(self, t: float) -> Measurement:
         """Return the sensor sample at time t."""
         meas = self.plant.measure(t)
         if self.observe_arming:
             self.arming.observe(meas)
         return meas
 
-    def apply(self, t, t_next, valves, f_ext=0.0):
+    def apply(self, t: float, t_next: float, valves: Sequence[int],
+              f_ext: float = 0.0) -> Sequence[int]:
         """
         Command ``valves`` at t (M1 unless armed) and integrate to t_next under f_ext (N).
 
@@ -114,7 +119,7 @@ class ReferenceBlock(Block):
         super().__init__(groups)
         self.reference = make_reference(groups['reference'].spec_dict())
 
-    def step(self, t, sensors=None):
+    def step(self, t: float, sensors=None) -> tuple:
         """Return (y_d, y_d', y_d'', y_d''') at time t."""
         return self.reference.sample(t)
 
@@ -148,7 +153,7 @@ class ControllerBlock(Block):
         self.fault_code = 0
 
     @property
-    def recovery(self):
+    def recovery(self) -> str:
         """Return what a soft-limit trip does now: 'hold' or 'return'."""
         return soft_limit_recovery(self.groups['safety'], self.simulated)
 
@@ -157,7 +162,7 @@ class ControllerBlock(Block):
         self.soft_limit.latch = hold
         self.guard.make_return = None if hold else self.make_return
 
-    def make_return(self, t, y):
+    def make_return(self, t: float, y: float) -> ReturnDrive:
         """Return the ReturnDrive that starts at time t from position y (m)."""
         g = self.groups
         return ReturnDrive(t, y, self.soft_limit, g['safety'], model_rig(g), g.get('estimator'),
@@ -180,12 +185,12 @@ class ControllerBlock(Block):
             law.set_pressure_sum(self.pressure_sum)
         return law
 
-    def set_pressure_sum(self, pressure_sum):
+    def set_pressure_sum(self, pressure_sum: float) -> None:
         """MBC9: hold P_P + P_N at ``pressure_sum`` (Pa), also across law restarts."""
         self.law.set_pressure_sum(pressure_sum)
         self.pressure_sum = float(pressure_sum)
 
-    def step(self, t, sensors, reference):
+    def step(self, t: float, sensors: Measurement, reference) -> Sequence[float]:
         """Return the duty 9-vector for this sample (M1 while a fault holds)."""
         out, self.fault, self.reason = self.guard.step(t, sensors, reference)
         self.fault_code = FAULT_CODES[self.fault]
@@ -215,7 +220,7 @@ class SchedulerBlock(Block):
         self.scheduler = make_scheduler(groups['pwm'], groups['sampling'], model_rig(groups),
                                         slots)
 
-    def step(self, t, duty):
+    def step(self, t: float, duty: Sequence[float]) -> tuple:
         """Return the valve states U1..U4 of this slot."""
         return self.scheduler.step(t, duty)
 
@@ -232,7 +237,7 @@ class OperatorBlock(Block):
         op = groups['operator']
         self.hand = HandImpedance(op, OperatorIntent(op, duration))
 
-    def step(self, t, sensors):
+    def step(self, t: float, sensors: Measurement) -> float:
         """Return the hand force on the master (N, along +y) at time t."""
         return self.hand.force(t, sensors.y, sensors.velocity)
 
@@ -256,23 +261,25 @@ class CoordinatorBlock(Block):
         self._t = None
         self._out = None
 
-    def step(self, t, master, slave):
+    def step(self, t: float, master: Measurement, slave: Measurement) -> tuple:
         """Return (slave reference, master tau_d) at t from the two sensor samples."""
         if t != self._t:
             self._out = self.link.step(t, master.y, slave.force)
             self._t = t
         return self._out
 
-    def slave_reference(self, t, master, slave):
+    def slave_reference(self, t: float, master: Measurement, slave: Measurement) -> tuple:
         """Return the slave's reference (y_d, y_d', y_d'', y_d''') at t."""
         return self.step(t, master, slave)[0]
 
-    def master_force_reference(self, t, master, slave):
+    def master_force_reference(self, t: float, master: Measurement,
+                               slave: Measurement) -> float:
         """Return the master's force reference tau_d (N) at t."""
         return self.step(t, master, slave)[1]
 
 
-def build(part, groups, scenario=None, factories=None, arming=None):
+def build(part, groups: dict, scenario=None, factories: Optional[dict] = None,
+          arming: Optional[Arming] = None) -> Block:
     """
     Return the block of a core.loop.wiring.Part from its groups: the one kind-to-block map.
 

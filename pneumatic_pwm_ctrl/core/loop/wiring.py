@@ -15,6 +15,7 @@ controllers know their plant is simulated, ``simulated_plant``, for
 """
 
 from dataclasses import dataclass, field
+from typing import Optional, Sequence
 
 from .graph import NODES
 from ..laws.position import POSITION_LAWS, uses_pwm
@@ -35,12 +36,12 @@ class Part:
             raise ValueError(f'unknown node kind {self.kind!r}: one of {", ".join(NODES)}')
 
     @property
-    def fqn(self):
+    def fqn(self) -> str:
         """Return the fully qualified node name, e.g. /actuator/plant_sim."""
         return f"{self.namespace.rstrip('/')}/{self.kind}"
 
     @property
-    def side(self):
+    def side(self) -> str:
         """Return the actuator namespace the part belongs to ('/' for shared parts)."""
         return self.namespace
 
@@ -55,28 +56,28 @@ class Loop:
     seed: int = 0
 
     @property
-    def plants(self):
+    def plants(self) -> list:
         """Return the plant parts, the clock owner first."""
         plants = [p for p in self.parts if p.kind == 'plant_sim']
         return sorted(plants, key=lambda p: not p.params.get('clock_owner', False))
 
     @property
-    def actuators(self):
+    def actuators(self) -> tuple:
         """Return the actuator namespaces (one per plant or rig clock), the owner's first."""
         rigs = [p.namespace for p in self.parts if p.kind == 'rig_clock']
         return tuple(p.namespace for p in self.plants) + tuple(rigs)
 
     @property
-    def is_rig(self):
+    def is_rig(self) -> bool:
         """Tell whether the loop runs the rig's drivers (core.loop.wiring.rig_position_loop)."""
         return any(p.kind == 'rig_clock' for p in self.parts)
 
     @property
-    def sides(self):
+    def sides(self) -> tuple:
         """Return the side names, one per actuator namespace, the clock owner's first."""
         return tuple(ns.strip('/') for ns in self.actuators)
 
-    def side_of(self, part):
+    def side_of(self, part: Part) -> str:
         """
         Return the side (actuator namespace, no slash) a part runs on.
 
@@ -87,7 +88,7 @@ class Loop:
         ns = part.namespace
         return ns.strip('/') if ns in self.actuators else self.sides[0]
 
-    def parts_on(self, side):
+    def parts_on(self, side: str) -> list:
         """Return the parts that run on ``side`` ('all' = every part)."""
         if side == 'all':
             return list(self.parts)
@@ -96,23 +97,24 @@ class Loop:
                              f'{", ".join(self.sides)}')
         return [p for p in self.parts if self.side_of(p) == side]
 
-    def part(self, kind, namespace=None):
+    def part(self, kind: str, namespace: Optional[str] = None) -> Part:
         """Return the part of ``kind`` (in ``namespace``); KeyError if there is none."""
         for p in self.parts:
             if p.kind == kind and (namespace is None or p.namespace == namespace):
                 return p
         raise KeyError(f'{self.name} has no {kind} in {namespace}')
 
-    def plant_seeds(self):
+    def plant_seeds(self) -> dict:
         """Return {side: the sensor-noise seed of its plant} (the pair: master N, slave N+1)."""
         return {p.namespace.strip('/'): int(p.params.get('seed', 0)) for p in self.plants}
 
-    def fqns(self, exclude=()):
+    def fqns(self, exclude: Sequence[str] = ()) -> list:
         """Return the fully qualified names of the parts not of a kind in ``exclude``."""
         return [p.fqn for p in self.parts if p.kind not in exclude]
 
 
-def position_loop(law='MBC7', scenario='E1', seed=0, namespace='/actuator'):
+def position_loop(law: str = 'MBC7', scenario: str = 'E1', seed: int = 0,
+                  namespace: str = '/actuator') -> Loop:
     """
     Return the single position loop (Fig. 4): plant, reference, law, scheduler.
 
@@ -131,8 +133,8 @@ def position_loop(law='MBC7', scenario='E1', seed=0, namespace='/actuator'):
     return Loop('position_loop', parts, scenario, seed)
 
 
-def rig_position_loop(law='MBC7', scenario='E1', seed=0, namespace='/actuator',
-                      fake_rig=False):
+def rig_position_loop(law: str = 'MBC7', scenario: str = 'E1', seed: int = 0,
+                      namespace: str = '/actuator', fake_rig: bool = False) -> Loop:
     """
     Return the position loop on the rig's drivers: one process, one sample clock.
 
@@ -156,7 +158,7 @@ def rig_position_loop(law='MBC7', scenario='E1', seed=0, namespace='/actuator',
     return Loop('rig_position_loop', parts, scenario, seed)
 
 
-def teleop_pair(modes=7, scenario='E7', seed=0):
+def teleop_pair(modes: int = 7, scenario: str = 'E7', seed: int = 0) -> Loop:
     """
     Return the force-position teleoperation pair (Sec. V-C): /master, /slave, coupling.
 
@@ -182,7 +184,7 @@ def teleop_pair(modes=7, scenario='E7', seed=0):
     return Loop('teleop_pair', parts, scenario, seed)
 
 
-def loop_for(scenario, law='MBC7', seed=0):
+def loop_for(scenario, law: str = 'MBC7', seed: int = 0) -> Loop:
     """Return the loop a scenario runs: the pair for teleop scenarios (MBC3|MBC7 modes)."""
     if scenario.kind == 'teleop':
         modes = int(str(law).upper()[-1])

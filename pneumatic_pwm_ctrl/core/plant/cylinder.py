@@ -24,7 +24,7 @@ End stops are hard: the position is clamped and the velocity into the stop zeroe
 """
 
 import math
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -44,7 +44,7 @@ NOISE_BLOCK = 256    # sensor-noise rows drawn per RNG call
 assert _NPARAM == 29, 'as_tuple() lists the parameter vector element by element'
 
 
-def initial_pressures(rig: RigParams, p: PlantParams):
+def initial_pressures(rig: RigParams, p: PlantParams) -> tuple:
     """Return (P_P, P_N) at t = 0: plant.initial_pressure_*, negative = (P_S + P_E) / 2."""
     mid = 0.5 * (rig.supply_pressure + rig.exhaust_pressure)
     return tuple(v if v >= 0.0 else mid for v in (p.initial_pressure_p, p.initial_pressure_n))
@@ -225,14 +225,15 @@ class PneumaticPlant:
         self._noise_block: list = []    # pre-drawn standard normal rows, one per measure()
 
     @classmethod
-    def with_values(cls, seed=0, **values):
+    def with_values(cls, seed: int = 0, **values) -> 'PneumaticPlant':
         """Return a plant of the defaults with ``values`` (rig or plant field names) set."""
         rig_names = {name for name, *_ in RigParams.describe()}
         rig = RigParams.from_dict({k: v for k, v in values.items() if k in rig_names})
         plant = PlantParams.from_dict({k: v for k, v in values.items() if k not in rig_names})
         return cls(rig, plant, seed)
 
-    def set_params(self, rig: Optional[RigParams] = None, params: Optional[PlantParams] = None):
+    def set_params(self, rig: Optional[RigParams] = None,
+                   params: Optional[PlantParams] = None) -> None:
         """
         Take new rig and/or plant parameters while running; the state stays as it is.
 
@@ -248,16 +249,16 @@ class PneumaticPlant:
             self.x[2:4] = initial_pressures(self.rig, self.params)
 
     @property
-    def effective_valves(self):
+    def effective_valves(self) -> tuple:
         """Valve states U1..U4 as the air sees them (after the delays; 1 while open at all)."""
         return tuple(1 if u > 0.0 else 0 for u in self._effective)
 
     @property
-    def valve_openings(self):
+    def valve_openings(self) -> tuple:
         """Conductance fractions U1..U4 in [0, 1] (fractional during a conductance ramp)."""
         return tuple(float(u) for u in self._effective)
 
-    def command(self, t, valves):
+    def command(self, t: float, valves: Sequence[int]) -> None:
         """
         Command valve states U1..U4 (0/1) from time t on (per-edge delays apply).
 
@@ -307,7 +308,7 @@ class PneumaticPlant:
         self._seq += len(steps)
         return [(t, seq + j, i, level) for j, (t, level) in enumerate(steps)]
 
-    def advance(self, t_end, f_ext=0.0):
+    def advance(self, t_end: float, f_ext: float = 0.0) -> None:
         """Integrate from self.t to t_end with external force f_ext (N, along +y)."""
         self._f_ext = f_ext
         h = self.params.integration_step
@@ -334,7 +335,7 @@ class PneumaticPlant:
                         self.valve_switches += 1   # closed <-> open, not ramp steps
         self.t = t_end
 
-    def external_force(self):
+    def external_force(self) -> float:
         """
         Load-cell force (N, along +y): the applied external force plus the wall's.
 
@@ -349,7 +350,7 @@ class PneumaticPlant:
             f -= self._p[_MC] * acc
         return f
 
-    def measure(self, t=None):
+    def measure(self, t: Optional[float] = None) -> Measurement:
         """Sensor readings at the current time (LVDT, pressures, load cell) with noise."""
         if not self._noise_block:
             # Draw in blocks (same stream as one row at a time, far fewer calls); scaled
@@ -364,7 +365,7 @@ class PneumaticPlant:
         return Measurement(self.t if t is None else t, y + n[0] * p.position_noise, pp, pn,
                            float(self.external_force()) + n[3] * p.force_noise, tau, v)
 
-    def chamber_volumes(self):
+    def chamber_volumes(self) -> tuple:
         """Return the current chamber volumes (V_P, V_N) in m^3."""
         r = self.rig
         y = self.x[0]
@@ -375,7 +376,7 @@ class PneumaticPlant:
 _warm: list = []
 
 
-def warm_up():
+def warm_up() -> None:
     """Compile the kernels and run each once (~0.5 s the first time), not on sample 0."""
     if compile_kernels() and not _warm:
         _warm.append(True)
