@@ -33,10 +33,11 @@ outside it for the rest of the run); ``auto`` is ``return`` on a simulated plant
 """
 
 import math
+from typing import Optional
 
 from .validation import check_duty
 from ..laws.position import build_surface, ControlOutput
-from ..params import EstimatorParams, SCParams
+from ..params import EstimatorParams, SafetyParams, SCParams
 
 SAFE_DUTY = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 CLOSED_VALVES = (0, 0, 0, 0)
@@ -50,7 +51,7 @@ FAULT_CODES = {'': 0, 'soft_limit': 1, 'law_output_invalid': 2, 'no_sensor_data'
 FAULT_NAMES = {code: name for name, code in FAULT_CODES.items()}
 
 
-def soft_limit_recovery(safety, simulated):
+def soft_limit_recovery(safety: SafetyParams, simulated: bool) -> str:
     """Return 'hold' or 'return': safety.soft_limit_recovery, 'auto' by ``simulated``."""
     mode = safety.soft_limit_recovery
     if mode == 'auto':
@@ -80,7 +81,8 @@ class StampGate:
         self.max_lead_ns = int(max_lead * 1e9)
         self.last = None
 
-    def check(self, t_ns, now_ns=None, floor_ns=None):
+    def check(self, t_ns: int, now_ns: Optional[int] = None,
+              floor_ns: Optional[int] = None) -> str:
         """Return '' if a message stamped t_ns (int ns) may be used, else the reason."""
         floor = self.last if floor_ns is None else floor_ns
         if t_ns < 0:
@@ -107,12 +109,13 @@ class StampGate:
                 return f'{self.topic} stamp is out of order ({(floor - t_ns) * 1e-6:.1f} ms back)'
         return ''
 
-    def accept(self, t_ns):
+    def accept(self, t_ns: int) -> None:
         """Record t_ns as the stream's newest accepted stamp."""
         self.last = t_ns
 
 
-def protocol_sample(what, t_ns, dt_ns, low, high):
+def protocol_sample(what: str, t_ns: int, dt_ns: int, low: int,
+                    high: int) -> tuple:
     """
     Return (k, '') for a lockstep protocol stamp on the grid with low <= k <= high.
 
@@ -137,7 +140,7 @@ class SensorBounds:
         self.v_max = safety.max_speed
         self.f_max = safety.max_force
 
-    def joint_state(self, y, v, tau):
+    def joint_state(self, y: float, v: float, tau: float) -> str:
         """Return '' or why position y (m), velocity v (m/s), effort tau (N) are refused."""
         if not (math.isfinite(y) and math.isfinite(v) and math.isfinite(tau)):
             return 'joint_states has a non-finite value'
@@ -149,7 +152,7 @@ class SensorBounds:
             return f'joint_states effort {tau} N exceeds {self.f_max} N'
         return ''
 
-    def joint_state_msg(self, msg, topic='joint_states'):
+    def joint_state_msg(self, msg, topic: str = 'joint_states') -> tuple:
         """Return ((y, v, tau), '') from a JointState-shaped message, or (None, reason)."""
         if len(msg.position) != 1 or len(msg.velocity) != 1 or len(msg.effort) != 1:
             return None, f'{topic} needs one position, velocity and effort'
@@ -159,13 +162,13 @@ class SensorBounds:
             return None, reason.replace('joint_states', topic, 1)
         return (y, v, tau), ''
 
-    def pressure(self, name, p):
+    def pressure(self, name: str, p: float) -> str:
         """Return '' or why chamber pressure p (Pa, absolute) is refused."""
         if not math.isfinite(p) or p <= 0.0 or p > self.p_max:
             return f'{name} {p} Pa is not a pressure in (0, {self.p_max}] Pa'
         return ''
 
-    def force(self, name, f):
+    def force(self, name: str, f: float) -> str:
         """Return '' or why force f (N) is refused."""
         if not math.isfinite(f) or abs(f) > self.f_max:
             return f'{name} {f} N is not a force within +-{self.f_max} N'
@@ -195,24 +198,24 @@ class SoftLimit:
         self.trips = 0
 
     @classmethod
-    def from_params(cls, safety, stroke, latch=False):
+    def from_params(cls, safety: SafetyParams, stroke: float, latch: bool = False) -> 'SoftLimit':
         """Return the limits at +-(l/2 - safety.soft_limit_margin)."""
         half = stroke / 2 - safety.soft_limit_margin
         return cls(-half, half, safety.soft_limit_hysteresis, latch)
 
-    def set_window(self, other):
+    def set_window(self, other: 'SoftLimit') -> None:
         """Take the window and hysteresis of SoftLimit ``other``; the trip state stays."""
         self.low, self.high, self.hysteresis = other.low, other.high, other.hysteresis
 
-    def excursion(self, y):
+    def excursion(self, y: float) -> float:
         """Return how far (m) y lies outside the window (0 inside)."""
         return max(self.low - y, y - self.high, 0.0)
 
-    def inside(self, y):
+    def inside(self, y: float) -> bool:
         """Tell whether y is inside the window by the hysteresis (where a trip clears)."""
         return self.low + self.hysteresis <= y <= self.high - self.hysteresis
 
-    def update(self, y):
+    def update(self, y: float) -> bool:
         """Take position y (m); return True while tripped."""
         e = self.excursion(y)
         if self.tripped:
@@ -232,7 +235,7 @@ class SoftLimit:
         self.released_at = None
         self.trips += 1
 
-    def clear(self, y):
+    def clear(self, y: float) -> str:
         """Release a tripped limit at position y; return what was done."""
         if not self.tripped:
             return 'soft limit not tripped'
@@ -284,7 +287,7 @@ class ReturnDrive:
         self.one_mode = one_mode_per_sample
         self.carry = [0.0] * 9
 
-    def ramp(self, t):
+    def ramp(self, t: float) -> tuple:
         """Return the ramp's (y_r, y_r', y_r'', y_r''') at time t (the last two are 0)."""
         travelled = self.speed * max(0.0, t - self.t0)
         if travelled < abs(self.target - self.y0):
@@ -292,7 +295,7 @@ class ReturnDrive:
                     0.0, 0.0)
         return (self.target, 0.0, 0.0, 0.0)
 
-    def step(self, t, meas):
+    def step(self, t: float, meas) -> ControlOutput:
         """Return the ControlOutput of the return drive at time t."""
         p = self.gains
         s, _, _, _, act = self.surface.update(t, meas, self.ramp(t), p.omega)
@@ -305,7 +308,7 @@ class ReturnDrive:
             duty = self._one_mode(duty)
         return ControlOutput(tuple(duty), u, s, act.f, act.b2 + act.b4, act.b3 + act.b5, 1)
 
-    def mode(self, push_up, meas):
+    def mode(self, push_up: bool, meas) -> int:
         """
         Return the half mode that pushes +y (``push_up``) or -y, on the larger chamber.
 
@@ -371,11 +374,11 @@ class GuardedLaw:
         self.stale = False
         self.resets = 0
 
-    def invalidate(self):
+    def invalidate(self) -> None:
         """Restart the law from fresh state on the next good sample."""
         self.stale = True
 
-    def step(self, t, meas, ref):
+    def step(self, t: float, meas, ref) -> tuple:
         """Run one sample at time t (s); see the class docstring for the result."""
         lim = self.soft_limit
         if lim is not None and lim.update(meas.y):
@@ -432,14 +435,14 @@ class ReferenceWatchdog:
         self.held = None
         self.holds = 0              # silences that reached the hold
 
-    def set_params(self, timeout, hold):
+    def set_params(self, timeout: float, hold: float) -> None:
         """Set the timeout and the hold (s); raise ValueError if not positive."""
         if not timeout > 0 or not hold >= 0:
             raise ValueError(f'reference watchdog: timeout {timeout!r} s must be > 0 and '
                              f'hold {hold!r} s >= 0')
         self.timeout, self.hold = float(timeout), float(hold)
 
-    def step(self, t, t_ref, ref, hold, *args):
+    def step(self, t: float, t_ref: float, ref, hold, *args) -> tuple:
         """Return (reference, state) for the sample at t; see the class docstring."""
         if t - t_ref <= self.timeout:
             self.since = None
