@@ -44,7 +44,7 @@ class ControlOutput(NamedTuple):
     profile: int
 
 
-def one_hot(mode):
+def one_hot(mode: int) -> list:
     """Duty vector that runs ``mode`` for the whole period."""
     d = [0.0] * 9
     d[mode - 1] = 1.0
@@ -95,24 +95,24 @@ class IntegralSurface:
         self.state = np.zeros(_NSURF)
 
     @property
-    def integral(self):
+    def integral(self) -> float:
         """Return int(e) dt so far (m s)."""
         return float(self.state[_INTEGRAL])
 
     @integral.setter
-    def integral(self, value):
+    def integral(self, value: float) -> None:
         self.state[_INTEGRAL] = value
 
     @property
-    def freeze(self):
+    def freeze(self) -> bool:
         """Tell whether the next sample skips the integration (anti-windup)."""
         return bool(self.state[_FREEZE])
 
     @freeze.setter
-    def freeze(self, value):
+    def freeze(self, value: bool) -> None:
         self.state[_FREEZE] = 1.0 if value else 0.0
 
-    def update(self, t, meas, ref, w):
+    def update(self, t: float, meas, ref, w: float) -> tuple:
         """Return (s, e, e', e'', actuation) at time t, bandwidth w (rad/s)."""
         yv, ya = self.estimator(t, meas.y, meas.p_p, meas.p_n, meas.force)
         (s, e0, e1, e2, b2, b3, b4, b5, f, gap) = surface_step(
@@ -123,7 +123,8 @@ class IntegralSurface:
                 Actuation(float(b2), float(b3), float(b4), float(b5), float(f), float(gap)))
 
 
-def build_surface(model_rig, estimator_params, sample_rate, integral=True):
+def build_surface(model_rig: Optional[RigParams], estimator_params: Optional[EstimatorParams],
+                  sample_rate: float, integral: bool = True) -> IntegralSurface:
     """Return an IntegralSurface on a fresh model and estimator (``integral``: eq. (11))."""
     model = ActuatorModel(model_rig or RigParams())
     est = StateEstimator(estimator_params or EstimatorParams(), model, sample_rate)
@@ -204,7 +205,7 @@ class MBCController:
         self.set_params(mbc=params or MBCParams())
 
     def set_params(self, mbc: Optional[MBCParams] = None, model: Optional[RigParams] = None,
-                   stiffness: Optional[StiffnessParams] = None):
+                   stiffness: Optional[StiffnessParams] = None) -> None:
         """Take new gains (mbc), model rig or stiffness parameters; the state stays."""
         if mbc is not None:
             self.params = p = mbc.validate()
@@ -217,7 +218,7 @@ class MBCController:
         if stiffness is not None and self.stiffness is not None:
             self.stiffness.set_params(stiffness)
 
-    def set_pressure_sum(self, pressure_sum):
+    def set_pressure_sum(self, pressure_sum: float) -> None:
         """Change the 9-mode pressure-sum set point (Pa) while running."""
         if self.stiffness is None:
             raise ValueError('the pressure-sum set point needs 9 modes (MBC9)')
@@ -226,7 +227,7 @@ class MBCController:
             raise ValueError(f'pressure sum {pressure_sum} Pa outside [1e4, 4e6] Pa')
         self.stiffness.pressure_sum = pressure_sum
 
-    def step(self, t, meas, ref):
+    def step(self, t: float, meas, ref) -> ControlOutput:
         """One sample: measurement (Measurement-like), ref (y_d, y_d', y_d'', y_d''')."""
         sf, sel = self.surface, self.selector
         yv, ya = sf.estimator(t, meas.y, meas.p_p, meas.p_n, meas.force)
@@ -281,7 +282,8 @@ class SwitchedController:
         self.selector = ProfileSelector('E1')
         self.set_params(sc=params)
 
-    def set_params(self, sc: Optional[SCParams] = None, model: Optional[RigParams] = None):
+    def set_params(self, sc: Optional[SCParams] = None,
+                   model: Optional[RigParams] = None) -> None:
         """Take new thresholds and gains (sc) or model rig; the state stays."""
         if sc is not None:
             self.params = sc.validate()
@@ -290,7 +292,7 @@ class SwitchedController:
         if model is not None:
             self.surface.model.set_params(model)
 
-    def step(self, t, meas, ref):
+    def step(self, t: float, meas, ref) -> ControlOutput:
         """One sample: the mode to apply now, as a one-hot duty vector."""
         p = self.params
         s, _, _, _, act = self.surface.update(t, meas, ref, p.omega)
@@ -305,7 +307,7 @@ class SwitchedController:
 POSITION_LAWS = laws.POSITION_LAWS
 
 
-def uses_pwm(name):
+def uses_pwm(name: str) -> bool:
     """
     Return True if law ``name`` commands a duty cycle over a PWM period (MBC).
 
@@ -315,6 +317,6 @@ def uses_pwm(name):
     return laws.law(name).pwm
 
 
-def pwm_slots_for(name, period_slots):
+def pwm_slots_for(name: str, period_slots: int) -> int:
     """Slots per PWM period a controller needs: its own for MBC, 1 (mode now) otherwise."""
     return period_slots if uses_pwm(name) else 1

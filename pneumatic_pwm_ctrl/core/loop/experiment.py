@@ -14,6 +14,7 @@ KeyboardInterrupt and keep what was simulated (``interrupted`` is then True).
 
 from dataclasses import dataclass, field
 import time
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -57,7 +58,8 @@ class ActuatorTrace:
         self.data['valves'] = self._bytes[:, :4]
         self.data['fault'] = self._bytes[:, 4]
 
-    def record(self, k, meas, x, ref, out, valves, f_ext, fault=0):
+    def record(self, k: int, meas, x: np.ndarray, ref, out, valves: Sequence[int],
+               f_ext: float, fault: int = 0) -> None:
         """Store sample k (``fault``: the controller's FAULT_CODES number)."""
         r = ref if isinstance(ref, tuple) else (ref, 0.0, 0.0, 0.0)
         # ACTUATOR_FIELDS' order: sensors, truth, the law's outputs, the external force.
@@ -65,7 +67,7 @@ class ActuatorTrace:
                            *out[1:], f_ext, *r, *out.duty)
         self._bytes[k] = (*valves, fault)
 
-    def truncate(self, n):
+    def truncate(self, n: int) -> None:
         """Keep the first n samples."""
         self.n = n
         for k, v in self.data.items():
@@ -139,7 +141,7 @@ class LoopRunner:
                              for p, _ in self.plants}
         self.index = index
 
-    def slot(self, namespace, topic):
+    def slot(self, namespace: str, topic: str) -> Optional[int]:
         """Return the value slot of a topic (None if nothing produces it)."""
         return self.index.get(signal(namespace, topic))
 
@@ -189,7 +191,8 @@ class LoopRunner:
         return k, traces, interrupted
 
 
-def run_loop(loop, scenario, progress=None, factories=None):
+def run_loop(loop, scenario, progress: Optional[Callable] = None,
+             factories: Optional[dict] = None) -> RunResult:
     """Run ``loop`` on ``scenario`` for its duration; return a RunResult."""
     runner = LoopRunner(loop, scenario, factories)
     t0 = time.perf_counter()
@@ -219,16 +222,21 @@ def run_loop(loop, scenario, progress=None, factories=None):
                      interrupted, wall, loop.plant_seeds())
 
 
-def run(scenario, controller='MBC7', seed=0, progress=None, factories=None):
+def run(scenario, controller: str = 'MBC7', seed: int = 0,
+        progress: Optional[Callable] = None, factories: Optional[dict] = None) -> RunResult:
     """Run a scenario's loop (core.loop.wiring.loop_for) with ``controller`` and ``seed``."""
     return run_loop(loop_for(scenario, controller, seed), scenario, progress, factories)
 
 
-def run_position(scenario, controller='MBC7', seed=0, progress=None, factories=None):
+def run_position(scenario, controller: str = 'MBC7', seed: int = 0,
+                 progress: Optional[Callable] = None,
+                 factories: Optional[dict] = None) -> RunResult:
     """Run the single position loop of a position scenario."""
     return run(scenario, controller, seed, progress, factories)
 
 
-def run_teleop(scenario, controller='MBC7', seed=0, progress=None, factories=None):
+def run_teleop(scenario, controller: str = 'MBC7', seed: int = 0,
+               progress: Optional[Callable] = None,
+               factories: Optional[dict] = None) -> RunResult:
     """Run the teleoperation pair (E7); ``controller`` MBC3 | MBC7 sets the mode count."""
     return run(scenario, controller, seed, progress, factories)

@@ -23,11 +23,13 @@ Two options beyond the paper (both off by default, issue "beyond the paper"):
 """
 
 import math
+from typing import Optional, Sequence
 
 from .modes import MODE_VALVES, switches_between
+from ..params import PwmParams, RigParams, SamplingParams
 
 
-def quantise(duty, n_slots):
+def quantise(duty: Sequence[float], n_slots: int) -> list:
     """Slot counts per mode: largest-remainder rounding of duty * n_slots, sum exact."""
     scaled = [max(d, 0.0) * n_slots for d in duty]
     counts = [int(math.floor(s)) for s in scaled]
@@ -42,7 +44,7 @@ def quantise(duty, n_slots):
     return counts
 
 
-def order_modes(counts, last_mode, last_valves):
+def order_modes(counts: Sequence[int], last_mode: int, last_valves: Sequence[int]) -> list:
     """
     Order the modes of a period for the fewest switches.
 
@@ -63,7 +65,8 @@ def order_modes(counts, last_mode, last_valves):
     return ordered
 
 
-def make_scheduler(pwm, sampling, model_rig, slots=None):
+def make_scheduler(pwm: PwmParams, sampling: SamplingParams, model_rig: RigParams,
+                   slots: Optional[int] = None) -> 'PwmScheduler':
     """
     Build the scheduler of PwmParams ``pwm`` (``slots`` overrides period_slots).
 
@@ -103,16 +106,16 @@ class PwmScheduler:
         self._slot = 0
         self._sequence = [1] * period_slots
 
-    def set_delays(self, opening_delay, closing_delay):
+    def set_delays(self, opening_delay: float, closing_delay: float) -> None:
         """Take the valves' opening and closing delays (s) the compensation assumes."""
         self.loss_slots = max(0.0, (opening_delay - closing_delay) / self.slot)
 
-    def set_params(self, model_rig=None):
+    def set_params(self, model_rig: Optional[RigParams] = None) -> None:
         """Take the controller side's rig description (its valve delays); state stays."""
         if model_rig is not None:
             self.set_delays(model_rig.opening_delay, model_rig.closing_delay)
 
-    def plan(self, duty):
+    def plan(self, duty: Sequence[float]) -> list:
         """Return the mode of every slot of a period for duty D (changes no state)."""
         counts, _ = self._counts(duty)
         return self._sequence_of(counts)
@@ -156,7 +159,7 @@ class PwmScheduler:
             seq.extend([m] * counts[m - 1])
         return seq
 
-    def step(self, t, duty):
+    def step(self, t: float, duty: Sequence[float]) -> tuple:
         """Valve states U1..U4 for the slot starting at time t."""
         if self._slot == 0:
             counts, self.carry = self._counts(duty)
@@ -169,6 +172,6 @@ class PwmScheduler:
         self.valves, self.mode = valves, mode
         return valves
 
-    def reset_period(self):
+    def reset_period(self) -> None:
         """Start a new period at the next step (e.g. after a safe-state stop)."""
         self._slot = 0
