@@ -29,6 +29,7 @@ position gives the same keys prefixed ``true_`` (offline runs only).
 from typing import Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 #: The keys of a position run (measured position) and their true-position twins.
@@ -195,7 +196,7 @@ def position_metrics(t: np.ndarray, y: np.ndarray, ref_y: np.ndarray, valves: np
     return out
 
 
-def amplitude_from_reference(ref_y: np.ndarray) -> float:
+def amplitude_from_reference(ref_y: ArrayLike) -> float:
     """
     Return the amplitude (m) a reference implies: the median step size if it jumps.
 

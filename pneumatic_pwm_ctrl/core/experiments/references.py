@@ -39,6 +39,7 @@ import bisect
 import csv
 import math
 import os
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -98,7 +99,7 @@ def _number(value, key):
     return value
 
 
-def check_reference_spec(spec, base_dir=None):
+def check_reference_spec(spec, base_dir: Optional[str] = None) -> dict:
     """
     Return the validated, normalised reference dict (numbers as floats).
 
@@ -121,7 +122,7 @@ def check_reference_spec(spec, base_dir=None):
         if key not in spec:
             raise ReferenceSpecError(key, f'missing: a {kind} reference needs '
                                      f'{", ".join(required)}')
-    out = {'kind': kind}
+    out: dict = {'kind': kind}
     for key in required + optional:
         if key not in spec:
             continue
@@ -158,16 +159,16 @@ class Steps:
         self.levels = [float(v) for v in levels]
         self.hold = float(hold)
 
-    def sample(self, t):
+    def sample(self, t: float) -> tuple:
         """Return the reference at time t."""
         i = int(math.floor(t / self.hold + 1e-9)) % len(self.levels)
         return (self.levels[i], 0.0, 0.0, 0.0)
 
-    def extent(self):
+    def extent(self) -> tuple:
         """Return (lowest, highest) y_d (m)."""
         return min(self.levels), max(self.levels)
 
-    def step_times(self, duration):
+    def step_times(self, duration: float) -> list:
         """Return the times at which the level changes, up to duration."""
         n = int(duration / self.hold + 1e-9)
         return [k * self.hold for k in range(1, n + 1) if k * self.hold < duration]
@@ -179,13 +180,13 @@ class Sine:
     def __init__(self, amplitude, frequency, offset=0.0):
         self.a, self.w, self.c = float(amplitude), 2 * math.pi * float(frequency), float(offset)
 
-    def sample(self, t):
+    def sample(self, t: float) -> tuple:
         """Return the reference at time t."""
         s, c = math.sin(self.w * t), math.cos(self.w * t)
         a, w = self.a, self.w
         return (self.c + a * s, a * w * c, -a * w * w * s, -a * w ** 3 * c)
 
-    def extent(self):
+    def extent(self) -> tuple:
         """Return (lowest, highest) y_d (m)."""
         return self.c - abs(self.a), self.c + abs(self.a)
 
@@ -198,18 +199,18 @@ class Sawtooth:
             raise ValueError('sawtooth: period must be > 0 s')
         self.low, self.high, self.period = float(low), float(high), float(period)
 
-    def sample(self, t):
+    def sample(self, t: float) -> tuple:
         """Return the reference at time t."""
         phase = (t / self.period) % 1.0
         slope = (self.high - self.low) / self.period
         return (self.low + (self.high - self.low) * phase, slope, 0.0, 0.0)
 
-    def extent(self):
+    def extent(self) -> tuple:
         """Return (lowest, highest) y_d (m)."""
         return min(self.low, self.high), max(self.low, self.high)
 
 
-def check_times(times, values, label=None):
+def check_times(times, values, label: Optional[Callable] = None) -> None:
     """
     Raise ValueError unless the rows form a table (see :class:`Table`).
 
@@ -336,23 +337,23 @@ class Table:
             f'than {bound * 1e3:.3g} mm (a spline rings between closely spaced rows); '
             f'use interpolation: auto (the default), pchip (shape-preserving) or linear')
 
-    def note(self):
+    def note(self) -> str:
         """Return one line: the interpolation used and, for auto's fallback, why."""
         if self.fallback is None:
             return f'interpolation {self.requested}: {self.interpolation}'
         return (f'interpolation auto: pchip, the quintic would ring ({self.fallback})')
 
-    def extent(self):
+    def extent(self) -> tuple:
         """Return (lowest, highest) y_d (m) of the interpolation, the rows included."""
         return self._extent
 
     @classmethod
-    def from_csv(cls, path, interpolation=DEFAULT_INTERPOLATION):
+    def from_csv(cls, path: str, interpolation: str = DEFAULT_INTERPOLATION) -> 'Table':
         """Read 't,y' rows (seconds, metres); one header line, '#' comments allowed."""
         times, values, lines = read_table_csv(path)
         return cls(times, values, interpolation, lambda i: f'{path} line {lines[i]}')
 
-    def sample(self, t):
+    def sample(self, t: float) -> tuple:
         """Return the reference at time t (held at the ends)."""
         if t < self.t0:
             return (self.y0, 0.0, 0.0, 0.0)
@@ -370,7 +371,7 @@ class Table:
         return (p, p1, 2.0 * p2, 6.0 * p3)
 
 
-def read_table_csv(path):
+def read_table_csv(path: str) -> tuple:
     """
     Return (times, values, line numbers) of a 't,y' CSV file.
 
@@ -412,7 +413,7 @@ def read_table_csv(path):
     return times, values, lines
 
 
-def make_reference(spec, base_dir=None):
+def make_reference(spec, base_dir: Optional[str] = None):
     """
     Build a reference from a dict: {'kind': 'steps'|'sine'|'sawtooth'|'file', ...}.
 

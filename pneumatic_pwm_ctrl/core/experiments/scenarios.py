@@ -19,7 +19,7 @@ import copy
 from dataclasses import dataclass, field, replace
 import math
 import os
-from typing import Optional
+from typing import Callable, Optional
 
 import yaml
 
@@ -49,14 +49,14 @@ class Scenario:
     params: dict = field(default_factory=dict)
     disturbance: Optional[dict] = None   # external force on the piston: {kind: step, time, force}
 
-    def with_overrides(self, groups):
+    def with_overrides(self, groups: dict) -> 'Scenario':
         """Return a copy with group overrides merged on top (later wins)."""
         merged = copy.deepcopy(self.params)
         for g, vals in (groups or {}).items():
             merged.setdefault(g, {}).update(vals)
         return replace(self, params=merged)
 
-    def build(self, group):
+    def build(self, group: str):
         """Return the validated parameter set of ``group`` (master/slave_plant on plant)."""
         cls = GROUPS[group]
         if group in SIDE_GROUPS:
@@ -67,7 +67,7 @@ class Scenario:
             return cls.from_dict(_reference_fields(self.reference), base=base)
         return cls.from_dict(self.params.get(group, {}))
 
-    def groups(self, namespace=None):
+    def groups(self, namespace: Optional[str] = None) -> dict:
         """
         Return {group: ParamSet} of every parameter group for a node in ``namespace``.
 
@@ -80,7 +80,7 @@ class Scenario:
                 out[group] = self.build(side_group)
         return check_groups(out)
 
-    def validate(self, where='scenario'):
+    def validate(self, where: str = 'scenario') -> 'Scenario':
         """
         Check everything a run will build, before it starts; return self.
 
@@ -118,6 +118,7 @@ class Scenario:
             return self
         if self.amplitude is None:
             n = max(2, int(round(self.duration / dt)))
+            assert ref is not None         # made above for every non-teleop kind
             amp = amplitude_from_reference([ref.sample(k * dt)[0] for k in range(n)])
             if not amp > 0:
                 raise ParameterError(f'{where}: scenario.amplitude: the reference is constant; '
@@ -178,7 +179,7 @@ SCENARIOS = {
 }
 
 
-def make_disturbance(spec, where='scenario'):
+def make_disturbance(spec: Optional[dict], where: str = 'scenario') -> Optional[Callable]:
     """
     Return f(t) -> external force on the piston (N, along +y) from a scenario spec.
 
@@ -199,7 +200,8 @@ def make_disturbance(spec, where='scenario'):
     return lambda t: force if t >= t_step else 0.0
 
 
-def scenario_number(section, key, prefix, unit, lo=0.0, hi=1e6, lo_open=False):
+def scenario_number(section: dict, key: str, prefix: str, unit: str, lo: float = 0.0,
+                    hi: float = 1e6, lo_open: bool = False) -> float:
     """
     Return section[key] as a finite float in [lo, hi] or raise ParameterError.
 
@@ -225,7 +227,7 @@ def scenario_number(section, key, prefix, unit, lo=0.0, hi=1e6, lo_open=False):
     return v
 
 
-def read_param_yaml(path):
+def read_param_yaml(path: str) -> dict:
     """Return the ros__parameters dict of a ROS-parameter YAML file (one node)."""
     if not os.path.isfile(path):
         raise ParameterError(f'{path}: no such file')
@@ -236,7 +238,7 @@ def read_param_yaml(path):
         raise ParameterError(f'{path}: not valid YAML ({str(exc).splitlines()[0]})') from None
     if not isinstance(doc, dict) or len(doc) == 0:
         raise ParameterError(f'{path}: expected "<node>: {{ros__parameters: ...}}"')
-    merged = {}
+    merged: dict = {}
     for node, body in doc.items():
         if not isinstance(body, dict) or 'ros__parameters' not in body:
             raise ParameterError(f'{path}: node {node!r} has no ros__parameters')
@@ -248,7 +250,7 @@ def read_param_yaml(path):
     return merged
 
 
-def split_groups(raw, path='parameters'):
+def split_groups(raw: dict, path: str = 'parameters') -> tuple:
     """Check group names; return (scenario_section, {group: overrides})."""
     scen = raw.get('scenario', {})
     if '' in scen:
@@ -270,7 +272,7 @@ def split_groups(raw, path='parameters'):
     return scen, groups
 
 
-def check_scenario_section(scen, path):
+def check_scenario_section(scen: dict, path: str) -> dict:
     """
     Return the scenario section's values checked and normalised, by key.
 
@@ -317,14 +319,14 @@ def check_scenario_section(scen, path):
     return out
 
 
-def included_groups(paths):
+def included_groups(paths) -> dict:
     """
     Return the merged groups of the parameter files a scenario names (``params``).
 
     Each file holds groups only (like a --params file); later files win.  Every group
     is checked on its own, so an error names the file it is in.
     """
-    merged = {}
+    merged: dict = {}
     for path in paths:
         scen, groups = split_groups(read_param_yaml(path), path)
         if scen:
@@ -339,7 +341,7 @@ def included_groups(paths):
     return merged
 
 
-def load_scenario(name_or_path):
+def load_scenario(name_or_path: str) -> 'Scenario':
     """
     Load a named scenario (E1..E7) or a scenario YAML file, validated (Scenario.validate).
 

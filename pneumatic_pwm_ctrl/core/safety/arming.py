@@ -24,20 +24,22 @@ would fail the supply rule).
 """
 
 import math
+from typing import Optional, Sequence
 
 from .guard import CLOSED_VALVES
+from ..params import ArmingParams, RigParams
 
 INACTIVE, WAITING, ARMED, ESTOPPED = 'inactive', 'waiting', 'armed', 'estopped'
 STATES = (INACTIVE, WAITING, ARMED, ESTOPPED)
 
 
-def supply_threshold(rig, arming):
+def supply_threshold(rig: RigParams, arming: ArmingParams) -> float:
     """Return the pressure (Pa abs) the higher chamber must reach: P_E + f (P_S - P_E)."""
     return rig.exhaust_pressure + arming.supply_fraction * (
         rig.supply_pressure - rig.exhaust_pressure)
 
 
-def arm_check(meas, rig, arming):
+def arm_check(meas, rig: RigParams, arming: ArmingParams) -> str:
     """
     Return '' if sensor sample ``meas`` (core Measurement) allows arming, else why not.
 
@@ -81,26 +83,27 @@ class Arming:
         self.reason = ''
         self.counters = {'held_commands': 0, 'estops': 0, 'arms': 0}
 
-    def set_params(self, rig=None, arming=None):
+    def set_params(self, rig: Optional[RigParams] = None,
+                   arming: Optional[ArmingParams] = None) -> None:
         """Take a new rig or arming group (the rule of the next arming)."""
         self.rig = rig or self.rig
         self.arming = arming or self.arming
 
     @property
-    def armed(self):
+    def armed(self) -> bool:
         """Tell whether valve commands pass."""
         return self.state == ARMED
 
     @property
-    def estopped(self):
+    def estopped(self) -> bool:
         """Tell whether an emergency stop is latched."""
         return self.state == ESTOPPED
 
-    def check(self, meas):
+    def check(self, meas) -> str:
         """Return '' if ``meas`` allows arming (arm_check with this side's rule)."""
         return arm_check(meas, self.rig, self.arming)
 
-    def arm(self, meas):
+    def arm(self, meas) -> str:
         """Arm now if ``meas`` passes the rule; '' if armed (or already), else why not."""
         if self.state == ESTOPPED:
             return self._refuse(f'emergency stop latched ({self.reason}): clear it first')
@@ -114,7 +117,7 @@ class Arming:
         self.counters['arms'] += 1
         return ''
 
-    def wait(self):
+    def wait(self) -> str:
         """Arm by itself at the next plausible sample; refused while e-stopped."""
         if self.state == ESTOPPED:
             return self._refuse(f'emergency stop latched ({self.reason}): clear it first')
@@ -122,7 +125,7 @@ class Arming:
             self.state = WAITING
         return ''
 
-    def observe(self, meas):
+    def observe(self, meas) -> bool:
         """Take a sensor sample; return True if it armed a waiting side."""
         if self.state != WAITING:
             return False
@@ -132,13 +135,13 @@ class Arming:
         self.counters['arms'] += 1
         return True
 
-    def disarm(self):
+    def disarm(self) -> str:
         """Back to inactive (valves closed); an e-stop stays latched."""
         if self.state != ESTOPPED:
             self.state = INACTIVE
         return ''
 
-    def emergency_stop(self, cause='emergency stop'):
+    def emergency_stop(self, cause: str = 'emergency stop') -> bool:
         """Latch the emergency stop (M1) from any state; True if it was new."""
         new = self.state != ESTOPPED
         if new:
@@ -147,7 +150,7 @@ class Arming:
         self.state = ESTOPPED
         return new
 
-    def clear(self):
+    def clear(self) -> str:
         """Release a latched emergency stop into inactive; '' or why there was none."""
         if self.state != ESTOPPED:
             return self._refuse('no emergency stop latched')
@@ -155,7 +158,7 @@ class Arming:
         self.reason = ''
         return ''
 
-    def gate(self, valves):
+    def gate(self, valves: Sequence[int]) -> Sequence[int]:
         """Return the valves to apply: ``valves`` while armed, else M1 (0000)."""
         if self.state == ARMED:
             return valves
