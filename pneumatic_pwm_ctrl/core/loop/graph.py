@@ -68,12 +68,12 @@ COMMON = [
 PEV = 'rcl_interfaces/msg/ParameterEvent'
 
 
-def pub(name, when='always'):
+def pub(name: str, when: str = 'always') -> Topic:
     """Return the publisher of message ``name`` (core/topics.py: type, rate; a prefix kept)."""
     return _endpoint(name, 'pub', when)
 
 
-def sub(name, when='always'):
+def sub(name: str, when: str = 'always') -> Topic:
     """Return the subscription of message ``name`` (core/topics.py: type, rate)."""
     return _endpoint(name, 'sub', when)
 
@@ -103,7 +103,7 @@ TRANSITION_TOPIC = Topic('~/transition_event', 'lifecycle_msgs/msg/TransitionEve
 SENSOR_TOPICS = ('pressure_p', 'pressure_n', 'load_cell', 'joint_states')
 
 
-def controller_topics(reference, *extra):
+def controller_topics(reference: str, *extra: Topic) -> list:
     """Return a controller's endpoints: the four sensors, its ``reference``, then its outputs."""
     sensors = SENSOR_TOPICS[-1:] + SENSOR_TOPICS[:-1]      # joint_states first
     return ([sub(t) for t in sensors] + [sub(reference), *extra]
@@ -415,15 +415,15 @@ SERVICES = {
 }
 
 
-def node_services(node):
+def node_services(node: str) -> list:
     """Return every Service a node of kind ``node`` offers (``ros2 service list``)."""
     return NODE_SERVICES + SERVICES.get(node, [])
 
 
-def node_param_names(node):
+def node_param_names(node: str) -> list:
     """Return the sorted parameter names `ros2 param list` shows for a node."""
     spec = NODES[node]
-    names = [p.name for p in COMMON + spec['params']]
+    names = [p.name for p in (*COMMON, *spec['params'])]
     for g in spec['groups']:
         names.extend(n for n, *_ in group_params(g))
     return sorted(set(names) | set(BUILTIN_PARAMS))
@@ -451,14 +451,14 @@ FLOW = {
 PLANT_INPUTS = ('valve_command', 'external_force')
 
 
-def resolve(namespace, name):
+def resolve(namespace: str, name: str) -> str:
     """Return the absolute name of a topic ``name`` of a node in ``namespace``."""
     if name.startswith('/'):
         return name
     return f"{namespace.rstrip('/')}/{name}"
 
 
-def signal(namespace, topic):
+def signal(namespace: str, topic: str) -> str:
     """Return the offline runner's signal for a topic: the four sensor topics are one."""
     full = resolve(namespace, topic)
     head, _, base = full.rpartition('/')

@@ -39,6 +39,7 @@ must not let the owner step past a peer) come from :meth:`peer_window` and
 """
 
 from collections import deque
+from typing import Sequence
 
 
 class LockstepPlant:
@@ -74,26 +75,26 @@ class LockstepPlant:
         self._finishing = False     # the run's samples are done; waiting for observers
 
     # --- windows for the protocol stamps --------------------------------------------
-    def peer_window(self, peer):
+    def peer_window(self, peer: str) -> tuple:
         """Return (low, high) sample of a peer's lockstep_ready: never back, at most +1."""
         return self.peer_ready[peer], self.published + 1
 
-    def clock_window(self):
+    def clock_window(self) -> tuple:
         """Return (low, high) sample of /clock a follower may see: at most its own + 1."""
         return 0, self.k + 1
 
     # --- events ---------------------------------------------------------------------
-    def start(self):
+    def start(self) -> None:
         """Owner: publish /clock and the sensors of sample 0."""
         if self.owner:
             self._publish(0)
 
-    def on_valves(self, valves):
+    def on_valves(self, valves: Sequence[int]) -> None:
         """Take the next valve command (it answers the oldest unanswered sample)."""
         self.valves.append(valves)
         self._try_step()
 
-    def on_force(self, k, f):
+    def on_force(self, k: int, f: float) -> None:
         """Take the external force of sample k (N)."""
         if self.wait_force:
             self.forces[k] = f
@@ -101,25 +102,25 @@ class LockstepPlant:
         else:
             self.f_ext = f
 
-    def on_peer_ready(self, peer, k):
+    def on_peer_ready(self, peer: str, k: int) -> None:
         """Owner: peer reached sample k."""
         self.peer_ready[peer] = k
         self._try_clock()
 
-    def on_observed(self, name, k):
+    def on_observed(self, name: str, k: int) -> None:
         """Take an observer's report: it took every message up to sample k."""
         if name in self.observed and k > self.observed[name]:
             self.observed[name] = k
             self._resume()
 
-    def drop_observer(self, name):
+    def drop_observer(self, name: str) -> bool:
         """Stop waiting for an observer; return True if it was waited for."""
         if self.observed.pop(name, None) is None:
             return False
         self._resume()
         return True
 
-    def waiting_for(self):
+    def waiting_for(self) -> list:
         """Return the observers the protocol waits for now ([] when it does not)."""
         if self._finishing:
             last = self.n_total - 1
@@ -135,7 +136,7 @@ class LockstepPlant:
         elif self.owner:
             self._try_clock()
 
-    def on_clock(self, k):
+    def on_clock(self, k: int) -> None:
         """Follower: /clock t_k arrived."""
         if k == self.k and self.published < k:
             self._publish(k)

@@ -17,6 +17,8 @@ lost message, and the mapping moves to the newest sample).  Fixed-size buffers,
 nothing allocated per sample.
 """
 
+from typing import Optional
+
 import numpy as np
 
 LATENCY_BUFFER = 1 << 16
@@ -34,12 +36,12 @@ class RealtimeClock:
         self.late_ticks = 0
         self.skipped_ticks = 0
 
-    def first_tick(self, now_ns):
+    def first_tick(self, now_ns: int) -> None:
         """Anchor the grid on the first tick (sample 0 is due at now)."""
         self.t0 = now_ns - self.dt_ns // 2
         self.prev_tick = now_ns
 
-    def due_steps(self, now_ns, k):
+    def due_steps(self, now_ns: int, k: int) -> int:
         """Return how many samples a tick at now_ns advances a plant at sample k."""
         dt = self.dt_ns
         if now_ns - self.prev_tick > dt + dt // 2:
@@ -50,7 +52,7 @@ class RealtimeClock:
             self.skipped_ticks += steps - 1
         return max(0, steps)
 
-    def watchdog_sample(self, last_command_ns, timeout_s):
+    def watchdog_sample(self, last_command_ns: Optional[int], timeout_s: float) -> Optional[int]:
         """Return the sample at which a valve watchdog expires (None: no command yet)."""
         if last_command_ns is None:
             return None
@@ -71,11 +73,11 @@ class LatencyMeter:
         self.offset = None
         self.resyncs = 0
 
-    def published(self, n, wall_ns):
+    def published(self, n: int, wall_ns: int) -> None:
         """Record that sample number n (count of samples published) went out at wall_ns."""
         self.pub_wall[n % self.size] = wall_ns
 
-    def command(self, published, wall_ns):
+    def command(self, published: int, wall_ns: int) -> None:
         """Record a valve command received at wall_ns after ``published`` samples went out."""
         if published == 0:
             return
@@ -93,7 +95,7 @@ class LatencyMeter:
             self.lat[self.n_lat % self.size] = (wall_ns - self.pub_wall[n % self.size]) * 1e-9
             self.n_lat += 1
 
-    def summary(self):
+    def summary(self) -> dict:
         """Return {latency_p50_us, latency_p99_us, latency_max_us, latency_n} or {}."""
         if not self.n_lat:
             return {}

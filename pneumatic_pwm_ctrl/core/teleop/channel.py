@@ -28,6 +28,7 @@ the run's clock makes lockstep and offline runs see exactly the same network.
 
 import heapq
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -48,7 +49,7 @@ class Channel:
         self._held_k = -1
         self.sent = self.dropped = self.delivered = 0
 
-    def send(self, k, value):
+    def send(self, k: int, value) -> None:
         """Send ``value`` at sample ``k`` (non-decreasing over calls)."""
         if self.sent == 0:
             self._held = value
@@ -76,17 +77,17 @@ class Channel:
         return self._held
 
     @property
-    def held_since(self):
+    def held_since(self) -> Optional[int]:
         """Return the send sample of the value held (-1 before any arrival)."""
         return self._held_k
 
 
-def samples(seconds, period):
+def samples(seconds: float, period: float) -> int:
     """Return a time (s) as a whole number of sample periods (rounded)."""
     return int(math.floor(seconds / period + 0.5))
 
 
-def channels(teleop, period):
+def channels(teleop, period: float) -> tuple:
     """
     Return the (master->slave, slave->master) channels of a ``teleop`` group.
 

@@ -32,6 +32,8 @@ channel's rule: the link was at rest before the run).  With no delay, no loss an
 no TDPA the link reproduces the single-site coordinator value for value.
 """
 
+from typing import Optional
+
 from .channel import channels, samples
 from .operator import Coordinator
 from .passivity import PassivityPort
@@ -59,29 +61,29 @@ class TeleopLink:
         self.v_m = 0.0
         self.f_env = 0.0
 
-    def sample_index(self, t):
+    def sample_index(self, t: float) -> int:
         """Return the sample index of time t (s) on the run's clock."""
         return samples(t, self.dt)
 
     # --- master site -----------------------------------------------------------
-    def send_master(self, t, y_m):
+    def send_master(self, t: float, y_m: float) -> None:
         """Master site at t: observe the master velocity, send (y_m, E_in^M)."""
         self.v_m = self._vm_diff(t, self._vm_filter(y_m))
         self.m2s.send(self.sample_index(t), (y_m, self.master_port.e_in))
 
-    def master_force_reference(self, t):
+    def master_force_reference(self, t: float) -> float:
         """Return the master's force reference tau_d (N) at t (after the master PC)."""
         f_env, budget = self.s2m.receive(self.sample_index(t)) or (0.0, 0.0)
         effort, _ = self.master_port.step(-f_env, self.v_m, budget)
         return -effort
 
     # --- slave site ------------------------------------------------------------
-    def send_slave(self, t, f_env):
+    def send_slave(self, t: float, f_env: float) -> None:
         """Slave site at t: send (F_e, E_in^S)."""
         self.f_env = f_env
         self.s2m.send(self.sample_index(t), (f_env, self.slave_port.e_in))
 
-    def slave_reference(self, t):
+    def slave_reference(self, t: float) -> Optional[tuple]:
         """
         Return the slave's (y_d, y_d', y_d'', y_d''') at t (after the slave PC).
 
@@ -100,13 +102,13 @@ class TeleopLink:
         return (y + self.drift, v_out, a, j)
 
     # --- both sites, one sample (offline and lockstep) -------------------------
-    def step(self, t, y_m, f_env):
+    def step(self, t: float, y_m: float, f_env: float) -> tuple:
         """Run both sites for sample t; return (slave reference, master tau_d)."""
         self.send_master(t, y_m)
         self.send_slave(t, f_env)
         return self.slave_reference(t), self.master_force_reference(t)
 
-    def energies(self):
+    def energies(self) -> dict:
         """Return the energies of the two ports (J) and the drift (m), for the bench."""
         m, s = self.master_port, self.slave_port
         return {'master_in': m.e_in, 'master_out': m.e_out, 'slave_in': s.e_in,

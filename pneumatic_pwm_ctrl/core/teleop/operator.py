@@ -32,7 +32,7 @@ class OperatorIntent:
                 f'blocks of operator.push_duration = {self.p.push_duration:g} s + 0.5 s rest '
                 f'+ free motion: use >= {self.p.repeats * (self.p.push_duration + 1.0):g} s')
 
-    def sample(self, t):
+    def sample(self, t: float) -> tuple:
         """Return (x_i, x_i') at time t."""
         p = self.p
         tb = t % self.block
@@ -64,7 +64,7 @@ class HandImpedance:
         self.p = params.validate()
         self.intent.p = self.p
 
-    def force(self, t, y_m, v_m):
+    def force(self, t: float, y_m: float, v_m: float) -> float:
         """Hand force on the master at time t for master position y_m and velocity v_m."""
         xi, vi = self.intent.sample(t)
         return self.p.stiffness * (xi - y_m) + self.p.damping * (vi - v_m)
@@ -78,13 +78,13 @@ class Coordinator:
         self._d1 = Differentiator()
         self._d2 = Differentiator()
 
-    def slave_reference(self, t, y_m):
+    def slave_reference(self, t: float, y_m: float) -> tuple:
         """(y_d, y_d', y_d'', y_d''') for the slave from the measured master position."""
         v = self._d1(t, self._f(y_m))
         a = self._d2(t, v)
         return (y_m, v, a, 0.0)
 
     @staticmethod
-    def master_force_reference(f_env_slave):
+    def master_force_reference(f_env_slave: float) -> float:
         """tau_d for the master: the force the environment exerts on the slave (N)."""
         return f_env_slave

@@ -64,11 +64,11 @@ class PassivityPort:
         self.budget = 0.0
 
     @property
-    def observed(self):
+    def observed(self) -> float:
         """Return the observed energy W = budget - E_out (J); >= 0 with the PC on."""
         return self.budget - self.e_out
 
-    def step(self, effort, flow, budget):
+    def step(self, effort: float, flow: float, budget: float) -> tuple:
         """Return the port's (effort, flow) after the PC, and book this sample's energy."""
         self.budget = budget
         power = effort * flow
