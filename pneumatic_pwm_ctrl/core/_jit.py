@@ -18,19 +18,20 @@ bit-identical runs.
 
 import os
 import sys
+from typing import Callable
 
 _KERNELS: list = []    # (module name, function name, python function), in order
 _compiled = False
 _done = 0             # kernels compiled so far (a prefix of _KERNELS)
 
 
-def kernel(fn):
+def kernel(fn: Callable) -> Callable:
     """Register a plain-Python function for compile_kernels; return it unchanged."""
     _KERNELS.append((fn.__module__, fn.__name__, fn))
     return fn
 
 
-def jit_wanted():
+def jit_wanted() -> bool:
     """Return False when PNEUMATIC_NO_JIT=1 or numba is missing."""
     if os.environ.get('PNEUMATIC_NO_JIT') == '1':
         return False
@@ -41,12 +42,12 @@ def jit_wanted():
     return True
 
 
-def compiled():
+def compiled() -> bool:
     """Return True once the kernels run compiled."""
     return _compiled
 
 
-def compile_kernels():
+def compile_kernels() -> bool:
     """
     Compile every registered kernel (once each per process); return True if compiled.
 

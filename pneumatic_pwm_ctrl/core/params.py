@@ -109,7 +109,7 @@ class ParamSet:
         self.check_consistency()
         return self
 
-    def check_consistency(self):
+    def check_consistency(self) -> None:
         """Cross-field checks; subclasses override."""
 
     def to_dict(self):
@@ -217,7 +217,7 @@ class RigParams(ParamSet):
                                 'delay from a falling command to the valve closing',
                                 'Sec. V-A: Matrix GNK821213C3K, 0.2 ms')
 
-    def check_consistency(self):
+    def check_consistency(self) -> None:
         """Supply above exhaust."""
         if self.supply_pressure <= self.exhaust_pressure:
             raise ParameterError(
@@ -225,7 +225,7 @@ class RigParams(ParamSet):
                 f'{self.group}.exhaust_pressure ({self.exhaust_pressure} Pa)')
 
     @property
-    def conductances(self):
+    def conductances(self) -> tuple:
         """Return (C1, C2, C3, C4) of valves U1..U4."""
         return (self.conductance_1, self.conductance_2, self.conductance_3,
                 self.conductance_4)
@@ -300,7 +300,7 @@ class PlantParams(ParamSet):
                                '2015 (Sci. Rep. 5:18004, Fig. 3: M 0.554 kg; ASSUMPTION, range '
                                '0.2-1.5 kg swept in docs/teleop_master.md)', live=False)
 
-    def check_consistency(self):
+    def check_consistency(self) -> None:
         """Stiction not below Coulomb friction."""
         if self.static_friction < self.coulomb_friction:
             raise ParameterError('plant.static_friction must be >= plant.coulomb_friction')
@@ -320,7 +320,7 @@ def _overrides_of(cls, group, doc):
                  source=f'override of {cls.group}.{f.name}')
         specs.append((f.name, float, field(default=-1.0, metadata=m)))
 
-    def resolve(self, base):
+    def resolve(self, base: 'RigParams') -> 'RigParams':
         """Return ``base`` with every non-negative field of these overrides applied."""
         changes = {k: v for k, v in self.to_dict().items() if v >= 0.0}
         try:
@@ -328,7 +328,7 @@ def _overrides_of(cls, group, doc):
         except ParameterError as exc:
             raise ParameterError(f'{group} overrides: {exc}') from None
 
-    def overridden(self):
+    def overridden(self) -> dict:
         """Return {name: value} of the fields that depart from the base."""
         return {k: v for k, v in self.to_dict().items() if v >= 0.0}
 
@@ -362,7 +362,7 @@ class SamplingParams(ParamSet):
                          'Sec. V-A: 500 Hz', read_only=True)
 
     @property
-    def rate(self):
+    def rate(self) -> float:
         """Return the sample rate 1/T_s (Hz)."""
         return 1.0 / self.period
 
@@ -466,7 +466,7 @@ class SCParams(ParamSet):
     dwell: float = spec(0.04, 's', 0.0, 10.0, 'minimum time between vent/pressurise choices',
                         'App. A (40 ms)')
 
-    def check_consistency(self):
+    def check_consistency(self) -> None:
         """Check eps <= beta."""
         if self.epsilon > self.beta:
             raise ParameterError('sc.epsilon must not exceed sc.beta')
@@ -508,7 +508,7 @@ class ForceParams(ParamSet):
                               'the rule itself (core/laws/force.py); trade-off measured in '
                               'docs/teleop_master.md')
 
-    def check_consistency(self):
+    def check_consistency(self) -> None:
         """Check eps <= beta."""
         if self.epsilon > self.beta:
             raise ParameterError('force.epsilon must not exceed force.beta')
@@ -691,14 +691,14 @@ class ReferenceParams(ParamSet):
     KIND_FIELDS = {'steps': ('levels', 'hold'), 'sine': ('amplitude', 'frequency', 'offset'),
                    'sawtooth': ('low', 'high', 'period'), 'file': ('path', 'interpolation')}
 
-    def check_consistency(self):
+    def check_consistency(self) -> None:
         """Check that a file reference names its file."""
         if self.kind == 'file' and not self.path:
             raise ParameterError('reference.path must name a CSV file for kind file')
 
-    def spec_dict(self):
+    def spec_dict(self) -> dict:
         """Return the make_reference dict of this kind: {'kind': ..., its fields}."""
-        out = {'kind': self.kind}
+        out: dict = {'kind': self.kind}
         for key in self.KIND_FIELDS[self.kind]:
             v = getattr(self, key)
             out[key] = list(v) if isinstance(v, tuple) else v
@@ -738,7 +738,7 @@ class TeleopParams(ParamSet):
                                       'free-motion cycle (1.3 s)', live=False)
 
 
-def check_reference_reach(reference, rig):
+def check_reference_reach(reference: 'ReferenceParams', rig: 'RigParams') -> None:
     """
     Raise ParameterError unless the ``reference`` group's y_d stays within the stroke.
 
@@ -760,7 +760,7 @@ def check_reference_reach(reference, rig):
             f'stroke +-rig.stroke/2 = +-{limit:g} m; keep the reference inside it')
 
 
-def check_groups(groups):
+def check_groups(groups: dict) -> dict:
     """
     Cross-group consistency of ``{group: ParamSet}`` (only the groups present).
 
@@ -921,12 +921,12 @@ class SensorParams(ParamSet):
     load_cell_noise: float = spec(0.05, 'N', 0.0, 1e3, 'load cell noise std at rest',
                                   'ASSUMPTION: as plant.force_noise; measure')
 
-    def sensor(self, name):
+    def sensor(self, name: str) -> tuple:
         """Return (channel, offset, gain, min, max, noise) of sensor ``name``."""
         return tuple(getattr(self, f'{name}_{k}')
                      for k in ('channel', 'offset', 'gain', 'min', 'max', 'noise'))
 
-    def check_consistency(self):
+    def check_consistency(self) -> None:
         """Nonzero gains, min < max, positive pressure spans, distinct channels."""
         for name in SENSOR_NAMES:
             _, _, gain, lo, hi, _ = self.sensor(name)

@@ -43,7 +43,7 @@ POSITION_LAWS = tuple(n for n, law in LAWS.items() if law.role == 'position')
 PAPER_POSITION_LAWS = ('SC3', 'SC7', 'MBC3', 'MBC7')
 
 
-def law(name):
+def law(name: str) -> Law:
     """Return the Law of ``name`` (case-insensitive); raise ValueError naming the choices."""
     try:
         return LAWS[str(name).upper()]
@@ -51,7 +51,7 @@ def law(name):
         raise ValueError(f'unknown law {name!r}: use {", ".join(LAWS)}') from None
 
 
-def force_law_name(modes):
+def force_law_name(modes: int) -> str:
     """Return the master force law of ``modes`` valve modes (FORCE3 or FORCE7)."""
     name = f'FORCE{int(modes)}'
     law(name)

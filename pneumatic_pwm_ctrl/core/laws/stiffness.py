@@ -19,19 +19,19 @@ so holding Sigma holds the actuator's stiffness.
 
 from typing import Optional
 
-from .model import mode_jerks
+from .model import Actuation, ActuatorModel, mode_jerks
 from ..params import StiffnessParams
 from ..pwm.modes import MODE_VALVES
 
 
-def pneumatic_stiffness(model, y, p_p, p_n):
+def pneumatic_stiffness(model: ActuatorModel, y: float, p_p: float, p_n: float) -> float:
     """Return K = k (A_P^2 P_P / V_P + A_N^2 P_N / V_N) in N/m at position y."""
     p = model.params
     lp, ln = model.effective_lengths(y)
     return p.polytropic * (p.area_p * p_p / lp + p.area_n * p_n / ln)
 
 
-def pressure_sum_for_stiffness(model, stiffness, y=0.0):
+def pressure_sum_for_stiffness(model: ActuatorModel, stiffness: float, y: float = 0.0) -> float:
     """Return the pressure sum that gives stiffness K at y with equal pressures (Pa)."""
     half = pneumatic_stiffness(model, y, 1.0, 1.0)
     return 2.0 * stiffness / half
@@ -50,7 +50,7 @@ class StiffnessMapping:
         self.params = params.validate()
         self.pressure_sum = params.pressure_sum
 
-    def mode_rates(self, act):
+    def mode_rates(self, act: Actuation) -> tuple:
         """Return d(P_P + P_N)/dt of each mode from inflow alone (Pa/s), index i - 1."""
         m = self.model.params
         kp, kn = m.mass / m.area_p, m.mass / m.area_n

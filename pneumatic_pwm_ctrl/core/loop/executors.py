@@ -19,6 +19,7 @@ once.  ``fn`` must be a module-level function (picklable).  dask is imported onl
 from concurrent.futures import as_completed, ProcessPoolExecutor
 import multiprocessing
 import os
+from typing import Callable, Iterable, Iterator, Optional
 
 _SHARED: dict = {}    # worker side: token -> shared object of the pool's initializer
 
@@ -37,16 +38,16 @@ class SerialExecutor:
 
     workers = 1
 
-    def run(self, fn, items, shared=None):
+    def run(self, fn: Callable, items: Iterable, shared=None) -> list:
         """Return [fn(item, shared) for item in items]."""
         return [fn(item, shared) for item in items]
 
-    def as_completed(self, fn, items, shared=None):
+    def as_completed(self, fn: Callable, items: Iterable, shared=None) -> Iterator:
         """Yield (index, fn(item, shared)) as each job finishes."""
         for i, item in enumerate(items):
             yield i, fn(item, shared)
 
-    def close(self):
+    def close(self) -> None:
         """Release nothing (for the common interface)."""
 
     def __enter__(self):
@@ -86,20 +87,20 @@ class ProcessExecutor(SerialExecutor):
             self._shared = shared      # keep it alive: the token is its id
         return self._pool
 
-    def run(self, fn, items, shared=None):
+    def run(self, fn: Callable, items: Iterable, shared=None) -> list:
         """Return [fn(item, shared) for item in items], computed on the pool."""
         pool = self._pool_for(shared)
         futures = [pool.submit(_call, fn, item, self._token) for item in items]
         return [f.result() for f in futures]
 
-    def as_completed(self, fn, items, shared=None):
+    def as_completed(self, fn: Callable, items: Iterable, shared=None) -> Iterator:
         """Yield (index, result) as the pool's jobs finish."""
         pool = self._pool_for(shared)
         futures = {pool.submit(_call, fn, item, self._token): i for i, item in enumerate(items)}
         for f in as_completed(futures):
             yield futures[f], f.result()
 
-    def close(self):
+    def close(self) -> None:
         """Shut the pool down."""
         if self._pool is not None:
             self._pool.shutdown()
@@ -130,13 +131,13 @@ class DaskExecutor(SerialExecutor):
             self._shared = shared
         return self._shared_future
 
-    def run(self, fn, items, shared=None):
+    def run(self, fn: Callable, items: Iterable, shared=None) -> list:
         """Return [fn(item, shared) for item in items], computed on the cluster."""
         items = list(items)
         futures = self.client.map(fn, items, [self._scatter(shared)] * len(items), pure=False)
         return self.client.gather(futures)
 
-    def as_completed(self, fn, items, shared=None):
+    def as_completed(self, fn: Callable, items: Iterable, shared=None) -> Iterator:
         """Yield (index, result) as the cluster's jobs finish."""
         from distributed import as_completed as dask_completed
         items = list(items)
@@ -145,13 +146,13 @@ class DaskExecutor(SerialExecutor):
         for f in dask_completed(futures):
             yield index[f.key], f.result()
 
-    def close(self):
+    def close(self) -> None:
         """Close the client if this executor opened it."""
         if self._own:
             self.client.close()
 
 
-def make_executor(workers=None, dask=None):
+def make_executor(workers: Optional[int] = None, dask=None):
     """Return a DaskExecutor for ``dask``, else a ProcessExecutor (Serial for 1 worker)."""
     if dask is not None:
         return DaskExecutor(dask)

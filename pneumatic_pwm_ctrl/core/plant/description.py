@@ -19,6 +19,7 @@ local, as robot_state_publisher publishes /robot_description).
 """
 
 import math
+from typing import Optional
 from xml.sax.saxutils import quoteattr
 
 from ..loop.graph import resolve
@@ -33,13 +34,13 @@ END_CAP = 0.01
 JOINT = 'piston'
 
 
-def prefix_of(namespace):
+def prefix_of(namespace: str) -> str:
     """Return the link-name prefix of an actuator namespace ('/master' -> 'master_')."""
     ns = namespace.strip('/').replace('/', '_')
     return f'{ns}_' if ns else ''
 
 
-def geometry(rig):
+def geometry(rig: RigParams) -> dict:
     """Return {bore, rod, body_length, rod_length, effort} (m, m, m, m, N) of a rig."""
     bore = math.sqrt(4.0 * rig.area_p / math.pi)
     annulus = abs(rig.area_p - rig.area_n)
@@ -49,7 +50,7 @@ def geometry(rig):
             'rod_length': rig.stroke + 2 * END_CAP, 'effort': effort}
 
 
-def urdf(rig=None, namespace='/actuator'):
+def urdf(rig: Optional[RigParams] = None, namespace: str = '/actuator') -> str:
     """Return the URDF (XML text) of the actuator ``rig`` (core.params.RigParams)."""
     rig = rig or RigParams()
     g = geometry(rig)
@@ -100,6 +101,6 @@ def urdf(rig=None, namespace='/actuator'):
 """
 
 
-def topic(namespace):
+def topic(namespace: str) -> str:
     """Return the description's topic in an actuator namespace."""
     return resolve(namespace, 'robot_description')
