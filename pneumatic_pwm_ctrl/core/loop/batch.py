@@ -132,14 +132,16 @@ def _warm_start(commands, start, window, dt, od, cd, ramp, h, commanded, eff, qt
 
 
 @kernel
+def _valve_state():
+    """Return empty edge queues (times, openings, heads, counts), commanded and effective."""
+    return (np.zeros((4, QUEUE)), np.zeros((4, QUEUE)), np.zeros(4, np.int64),
+            np.zeros(4, np.int64), np.zeros(4, np.int64), np.zeros(4))
+
+
+@kernel
 def _simulate_full(vecs, delays, steps, index, start, length, x0, commands, f_ext, dt,
                    window, out):
-    qt = np.zeros((4, QUEUE))
-    qs = np.zeros((4, QUEUE))
-    qh = np.zeros(4, np.int64)
-    qn = np.zeros(4, np.int64)
-    commanded = np.zeros(4, np.int64)
-    eff = np.zeros(4)
+    qt, qs, qh, qn, commanded, eff = _valve_state()
     x = np.zeros(6)
     for m in range(index.shape[0]):
         k_par = index[m]
@@ -199,12 +201,7 @@ def _integrate_pressures(x, u, p, y0, v, duration, n_steps):
 @kernel
 def _simulate_pressures(vecs, delays, steps, index, start, length, p0, y_path, commands,
                         dt, window, out):
-    qt = np.zeros((4, QUEUE))
-    qs = np.zeros((4, QUEUE))
-    qh = np.zeros(4, np.int64)
-    qn = np.zeros(4, np.int64)
-    commanded = np.zeros(4, np.int64)
-    eff = np.zeros(4)
+    qt, qs, qh, qn, commanded, eff = _valve_state()
     x = np.zeros(2)
     last = y_path.shape[0] - 1
     for m in range(index.shape[0]):

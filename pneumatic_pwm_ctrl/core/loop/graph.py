@@ -103,10 +103,18 @@ TRANSITION_TOPIC = Topic('~/transition_event', 'lifecycle_msgs/msg/TransitionEve
 SENSOR_TOPICS = ('pressure_p', 'pressure_n', 'load_cell', 'joint_states')
 
 
+#: The sensor topics as the tables list them: joint_states first.
+SENSORS_LISTED = SENSOR_TOPICS[-1:] + SENSOR_TOPICS[:-1]
+
+
+def sensor_publishers() -> list:
+    """Return the endpoints of what publishes an actuator's sensors (and its URDF)."""
+    return [pub(t) for t in SENSORS_LISTED] + [pub('robot_description')]
+
+
 def controller_topics(reference: str, *extra: Topic) -> list:
     """Return a controller's endpoints: the four sensors, its ``reference``, then its outputs."""
-    sensors = SENSOR_TOPICS[-1:] + SENSOR_TOPICS[:-1]      # joint_states first
-    return ([sub(t) for t in sensors] + [sub(reference), *extra]
+    return ([sub(t) for t in SENSORS_LISTED] + [sub(reference), *extra]
             + [pub('duty_cycle'), pub('controller_state', 'publish_state'), RUN_END_SUB,
                DIAG_TOPIC])
 
@@ -149,12 +157,7 @@ NODES = {
                   'only after this bag_recorder (/ns/name) published <name>/ready; '
                   "'' = do not wait", True),
         ],
-        'topics': [
-            pub('joint_states'),
-            pub('pressure_p'),
-            pub('pressure_n'),
-            pub('load_cell'),
-            pub('robot_description'),
+        'topics': sensor_publishers() + [
             RUN_END_PUB,
             sub('valve_command'),
             sub('external_force'),
@@ -345,12 +348,7 @@ NODES = {
                   'process calls sample_once(t_ns) (a composed rig stack)', True, None,
                   ('auto', 'external')),
         ],
-        'topics': [
-            pub('joint_states'),
-            pub('pressure_p'),
-            pub('pressure_n'),
-            pub('load_cell'),
-            pub('robot_description'),
+        'topics': sensor_publishers() + [
             sub('/clock', 'lockstep, sample_clock auto'),
             TRANSITION_TOPIC,
             DIAG_TOPIC,
