@@ -12,6 +12,7 @@ same methods, so the node holds no branch on its clock mode for them.
 import time
 
 from . import recorder_progress
+from .common import data_qos, stamp_to_ns
 from ..core.loop.lockstep import LockstepPlant
 from ..core.loop.realtime import LatencyMeter, RealtimeClock
 from ..core.safety.guard import CLOSED_VALVES, protocol_sample
@@ -52,7 +53,6 @@ class LockstepDrive:
 
     def _make_endpoints(self):
         from rosgraph_msgs.msg import Clock
-        from .common import data_qos
         node = self.node
         qos = data_qos('lockstep')
         if self.owner:
@@ -105,7 +105,6 @@ class LockstepDrive:
 
     def _sample(self, what, stamp, window):
         """Return the sample of a protocol stamp inside ``window``, or None (rejected)."""
-        from .common import stamp_to_ns
         k, reason = protocol_sample(what, stamp_to_ns(stamp), self.node.clock.dt_ns, *window)
         if reason:
             self.node.reject(reason)

@@ -184,9 +184,8 @@ class ForceController:
         if force is not None:
             self.params = force.validate()
             self.selector.set_rule('E1', force.dwell)
-            self._from_load_cell = force.force_source == 'load_cell'
-            self._sized = force.band_rule == 'force_step'
-            self.gain = surface_step_gain(force, self.sample_rate) if self._sized else 1.0
+            sized = force.band_rule == 'force_step'
+            self.gain = surface_step_gain(force, self.sample_rate) if sized else 1.0
             self.epsilon, self.beta = force.epsilon, force.beta
         if model is not None:
             self.model.set_params(model)
@@ -194,7 +193,8 @@ class ForceController:
                                              model.closing_delay)
         p, g = self.params, self.gains
         g[_OMEGA], g[_OMEGA2], g[_XI] = p.omega, p.omega ** 2, p.xi
-        g[_FROM_LOAD_CELL], g[_SIZED] = float(self._from_load_cell), float(self._sized)
+        g[_FROM_LOAD_CELL] = float(p.force_source == 'load_cell')
+        g[_SIZED] = float(p.band_rule == 'force_step')
         g[_GAIN], g[_MARGIN] = self.gain, p.band_margin
         g[_EPSILON], g[_BETA], g[_OPEN] = p.epsilon, p.beta, self.open_time
 
@@ -219,9 +219,9 @@ class ForceController:
         tau = A_P P_P - A_N P_N - (A_P - A_N) P_atm (App. A, tau' = M y''').
         """
         mode, s, ef, profile, eps, beta = force_step(
-            self._filter._st, self._filter._c, self._d1._st, self._d2._st, self.model.vector,
-            self.selector.state, self.gains, float(t), float(meas.y), float(meas.p_p),
-            float(meas.p_n), float(meas.force), float(tau_d), self.n_modes,
+            self._filter.state, self._filter.coefficients, self._d1.state, self._d2.state,
+            self.model.vector, self.selector.state, self.gains, float(t), float(meas.y),
+            float(meas.p_p), float(meas.p_n), float(meas.force), float(tau_d), self.n_modes,
             self.selector.rule_code, float(self.selector.dwell))
         self.epsilon, self.beta = float(eps), float(beta)
         return ControlOutput(one_hot(int(mode)), 0.0, float(s), float(ef), 0.0, 0.0,

@@ -111,28 +111,28 @@ class Butterworth2:
     """
 
     def __init__(self, fc: float, fs: float):
-        self.b0, self.b1, self.b2, self.a1, self.a2 = butter2_lowpass(fc, fs)
-        self._c = np.array([self.b0, self.b1, self.b2, self.a1, self.a2])
-        self._st = np.zeros(_FILTER_STATE)
+        #: (b0, b1, b2, a1, a2) of butter2_lowpass, and z1, z2, primed: the kernels' arrays.
+        self.coefficients = np.array(butter2_lowpass(fc, fs))
+        self.state = np.zeros(_FILTER_STATE)
 
     def reset(self, x: float) -> None:
         """Set the state to the steady state for a constant input x."""
-        filter_reset(self._st, 0, self._c, 0, float(x))
+        filter_reset(self.state, 0, self.coefficients, 0, float(x))
 
     def __call__(self, x: float) -> float:
         """Filter one sample; the first sample primes the filter at steady state."""
-        return float(filter_step(self._st, 0, self._c, 0, float(x)))
+        return float(filter_step(self.state, 0, self.coefficients, 0, float(x)))
 
 
 class Differentiator:
     """Backward difference (x_k - x_{k-1}) / (t_k - t_{k-1}); 0 on the first sample."""
 
     def __init__(self):
-        self._st = np.zeros(_DIFF_STATE)
+        self.state = np.zeros(_DIFF_STATE)      # x, t, last, has_sample (diff_step)
 
     def __call__(self, t: float, x: float) -> float:
         """Return the derivative estimate at time t."""
-        return float(diff_step(self._st, 0, float(t), float(x)))
+        return float(diff_step(self.state, 0, float(t), float(x)))
 
 
 class StateEstimator:
